@@ -1,0 +1,8 @@
+#pragma once
+
+namespace ptzmr {
+
+// The library's version, "MAJOR.MINOR.PATCH".
+const char* VersionString();
+
+}  // namespace ptzmr

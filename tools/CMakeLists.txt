@@ -1,0 +1,6 @@
+add_subdirectory(ptzmr)
+foreach(dir bench)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt AND PTZMR_BUILD_BENCHMARKS)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
