@@ -14,12 +14,19 @@ function(ptzmr_set_warnings target)
   endif()
 endfunction()
 
-# ptzmr_add_library(<layer> SRCS a.cc b.cc [DEPS <targets linked PUBLIC>] [PRIVATE_DEPS <targets>])
+# ptzmr_add_library(<layer> [SRCS a.cc b.cc] [DEPS <targets linked PUBLIC>] [PRIVATE_DEPS <targets>])
 # Declares the static library ptzmr_<layer> (alias ptzmr::<layer>), public headers in include/ptzmr/<layer>/.
 # A layer links only layers below it: geometry -> features -> estimators -> map -> tracking -> render.
 function(ptzmr_add_library layer)
   cmake_parse_arguments(ARG "" "" "SRCS;DEPS;PRIVATE_DEPS" ${ARGN})
   set(target ptzmr_${layer})
+  if(NOT ARG_SRCS)
+    # Every .cc of src/<layer>/ (several people add modules to a layer at once; no shared list to edit).
+    file(GLOB ARG_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+    if(NOT ARG_SRCS)
+      return()  # a layer with no code yet
+    endif()
+  endif()
   add_library(${target} STATIC ${ARG_SRCS})
   add_library(ptzmr::${layer} ALIAS ${target})
   set_target_properties(${target} PROPERTIES EXPORT_NAME ${layer})
@@ -51,4 +58,22 @@ function(ptzmr_add_test name)
   # Tests that run the ptzmr program need it built.
   add_dependencies(${name} ptzmr_cli)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
+endfunction()
+
+# ptzmr_add_layer_tests(<layer> LIBS <targets> [LABELS ...] [TIMEOUT s]): one test executable per
+# tests/<layer>/<module>_test.cc, named <module>_test.
+function(ptzmr_add_layer_tests)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "LIBS;LABELS" ${ARGN})
+  file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+  foreach(test_source IN LISTS tests)
+    get_filename_component(name ${test_source} NAME_WE)
+    set(extra)
+    if(ARG_TIMEOUT)
+      list(APPEND extra TIMEOUT ${ARG_TIMEOUT})
+    endif()
+    if(ARG_LABELS)
+      list(APPEND extra LABELS ${ARG_LABELS})
+    endif()
+    ptzmr_add_test(${name} SRCS ${test_source} LIBS ${ARG_LIBS} ${extra})
+  endforeach()
 endfunction()

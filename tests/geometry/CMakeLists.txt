@@ -1,5 +1,1 @@
-ptzmr_add_test(angles_test SRCS angles_test.cc LIBS ptzmr_geometry)
-ptzmr_add_test(rotation_test SRCS rotation_test.cc LIBS ptzmr_geometry)
-ptzmr_add_test(distortion_test SRCS distortion_test.cc LIBS ptzmr_geometry)
-ptzmr_add_test(camera_test SRCS camera_test.cc LIBS ptzmr_geometry)
-ptzmr_add_test(equirect_test SRCS equirect_test.cc LIBS ptzmr_geometry)
+ptzmr_add_layer_tests(LIBS ptzmr_geometry)

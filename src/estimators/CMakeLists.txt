@@ -1,0 +1,1 @@
+ptzmr_add_library(estimators DEPS ptzmr_geometry ptzmr_util Eigen3::Eigen)

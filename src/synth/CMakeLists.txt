@@ -1,0 +1,1 @@
+ptzmr_add_library(synth DEPS ptzmr_geometry ptzmr_io ptzmr_util ${OpenCV_LIBS})
