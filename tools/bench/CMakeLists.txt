@@ -1,0 +1,10 @@
+# Benchmark programs: tools/bench/<name>_bench.cc -> build/tools/bench/ptzmr_<name>_bench.
+# Each prints its figures beside a baseline measured in the same run (a ratio); build Release.
+file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cc)
+foreach(source IN LISTS bench_sources)
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(ptzmr_${name} ${source})
+  target_link_libraries(ptzmr_${name} PRIVATE ptzmr CLI11::CLI11 ${OpenCV_LIBS})
+  target_compile_definitions(ptzmr_${name} PRIVATE PTZMR_DEFAULT_SHARED_DATA="${PTZMR_SHARED_DATA_DIR}")
+  ptzmr_set_warnings(ptzmr_${name})
+endforeach()
