@@ -1,3 +1,1 @@
-ptzmr_add_library(geometry
-  SRCS angles.cc rotation.cc distortion.cc camera.cc equirect.cc
-  DEPS Eigen3::Eigen)
+ptzmr_add_library(geometry DEPS Eigen3::Eigen)

@@ -1,3 +1,1 @@
-ptzmr_add_library(io
-  SRCS atomic_file.cc csv.cc dataset.cc
-  DEPS ptzmr_util)
+ptzmr_add_library(io DEPS ptzmr_util ptzmr_geometry ${OpenCV_LIBS})

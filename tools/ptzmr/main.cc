@@ -50,7 +50,6 @@ int main(int argc, char** argv) {
                    [](const auto& a, const auto& b) { return a.order < b.order; });
   for (const auto& entry : registry) entry.add(app);
 
-  cv::setNumThreads(0);  // keep OpenCV from spawning its own pool per call; callers choose threads
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
