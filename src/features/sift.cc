@@ -1,0 +1,130 @@
+#include "ptzmr/features/sift.h"
+
+#include "ptzmr/util/error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <opencv2/imgproc.hpp>
+#include <string>
+
+namespace ptzmr {
+namespace {
+
+// 8-bit grey for cv::SIFT (which converts itself, but only from 8-bit BGR, and keeps 16-bit as is).
+cv::Mat ToGrey8(const cv::Mat& image) {
+  Require(image.dims == 2, "SIFT: the image must be two-dimensional");
+  const int depth = image.depth();
+  Require(depth == CV_8U || depth == CV_16U || depth == CV_32F,
+          "SIFT: unsupported image depth (use 8-bit, 16-bit or float images)");
+  cv::Mat grey;
+  switch (image.channels()) {
+  case 1:
+    grey = image;
+    break;
+  case 3:
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+    break;
+  case 4:
+    cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY);
+    break;
+  default:
+    throw Error("SIFT: the image must have 1, 3 or 4 channels, not " + std::to_string(image.channels()));
+  }
+  if (depth == CV_16U) {
+    grey.convertTo(grey, CV_8U, 1.0 / 257.0);
+  } else if (depth == CV_32F) {
+    grey.convertTo(grey, CV_8U, 255.0); // float images are taken to be in [0, 1]
+  }
+  return grey;
+}
+
+} // namespace
+
+void SiftOptions::Check() const {
+  Require(max_features >= 0, "SIFT: max_features must be >= 0 (0 = all)");
+  Require(octave_layers >= 1 && octave_layers <= 10, "SIFT: octave_layers must be in [1, 10]");
+  Require(std::isfinite(contrast_threshold) && contrast_threshold >= 0.0,
+          "SIFT: contrast_threshold must be a finite number >= 0");
+  Require(std::isfinite(edge_threshold) && edge_threshold > 0.0, "SIFT: edge_threshold must be > 0");
+  Require(std::isfinite(sigma) && sigma > 0.0 && sigma < 10.0, "SIFT: sigma must be in (0, 10)");
+}
+
+std::vector<Eigen::Vector2d> FeatureSet::Pixels() const {
+  std::vector<Eigen::Vector2d> pixels;
+  pixels.reserve(keypoints.size());
+  for (std::size_t i = 0; i < keypoints.size(); ++i)
+    pixels.push_back(Pixel(i));
+  return pixels;
+}
+
+SiftDetector::SiftDetector(const SiftOptions& options) : options_(options) {
+  options_.Check();
+  // nfeatures lets OpenCV drop the weak keypoints before computing descriptors (it keeps ties, so the
+  // budget is enforced exactly again below).
+  sift_ = cv::SIFT::create(options_.max_features, options_.octave_layers, options_.contrast_threshold,
+                           options_.edge_threshold, options_.sigma);
+}
+
+FeatureSet SiftDetector::Detect(const cv::Mat& image, const cv::Mat& mask) {
+  FeatureSet features;
+  features.descriptors = cv::Mat(0, 128, CV_32F);
+  if (image.empty())
+    return features;
+  const cv::Mat grey = ToGrey8(image);
+  if (!mask.empty()) {
+    Require(mask.type() == CV_8UC1 && mask.size() == image.size(),
+            "SIFT: the mask must be 8-bit, one channel, of the image's size");
+  }
+  // A constant image has no extrema; skip the pyramid.
+  double min_value = 0.0, max_value = 0.0;
+  cv::minMaxLoc(grey, &min_value, &max_value);
+  if (max_value - min_value < 1.0)
+    return features;
+
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+  sift_->detectAndCompute(grey, mask, keypoints, descriptors);
+  if (keypoints.empty())
+    return features;
+
+  // Strongest first; ties by position so the order does not depend on OpenCV's internal order.
+  std::vector<int> order(keypoints.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    const cv::KeyPoint& ka = keypoints[static_cast<std::size_t>(a)];
+    const cv::KeyPoint& kb = keypoints[static_cast<std::size_t>(b)];
+    const float ra = std::abs(ka.response), rb = std::abs(kb.response);
+    if (ra != rb)
+      return ra > rb;
+    if (ka.pt.y != kb.pt.y)
+      return ka.pt.y < kb.pt.y;
+    if (ka.pt.x != kb.pt.x)
+      return ka.pt.x < kb.pt.x;
+    return ka.angle < kb.angle;
+  });
+  std::size_t keep = order.size();
+  if (options_.max_features > 0)
+    keep = std::min(keep, static_cast<std::size_t>(options_.max_features));
+
+  const auto offset =
+      static_cast<float>(options_.correct_keypoint_offset ? kOpenCvSiftKeypointOffsetPx : 0.0);
+  features.keypoints.reserve(keep);
+  features.descriptors.create(static_cast<int>(keep), descriptors.cols, CV_32F);
+  for (std::size_t i = 0; i < keep; ++i) {
+    const int source = order[i];
+    cv::KeyPoint keypoint = keypoints[static_cast<std::size_t>(source)];
+    keypoint.pt.x -= offset;
+    keypoint.pt.y -= offset;
+    features.keypoints.push_back(keypoint);
+    descriptors.row(source).copyTo(features.descriptors.row(static_cast<int>(i)));
+  }
+  return features;
+}
+
+FeatureSet DetectSift(const cv::Mat& image, const SiftOptions& options, const cv::Mat& mask) {
+  SiftDetector detector(options);
+  return detector.Detect(image, mask);
+}
+
+} // namespace ptzmr
