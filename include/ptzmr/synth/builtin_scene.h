@@ -1,0 +1,22 @@
+// The built-in scene: a procedurally generated 360° environment, so demos and tests run on a fresh
+// machine with nothing downloaded. Everything is computed from rays of the mount frame (a small ray
+// caster), so the panorama has no seam at pan ±180° and no distortion at the poles:
+//   - sky with a horizon haze gradient and soft fBm clouds (few features, as real skies);
+//   - a ring of distant hills whose skyline and rock strata are periodic noise in pan;
+//   - buildings (vertical facades at 25–160 m) with windows, doors, floors and roof lines: corners at
+//     many scales;
+//   - the ground plane 6 m below the camera: a paved plaza with tiles, roads with markings, grass and
+//     gravel fBm and scattered boulders, faded with distance (haze) so the horizon is not aliased.
+#pragma once
+
+#include <cstdint>
+#include <opencv2/core.hpp>
+
+namespace ptzmr {
+
+// A width × width/2 equirectangular BGR image (CV_8UC3) of the scene, deterministic from the seed
+// (the same seed and width give the same pixels on every machine with IEEE doubles). width must be even
+// and at least 256. About a second per 4096-wide panorama per core.
+cv::Mat MakeBuiltinPanorama(int width = 4096, std::uint32_t seed = 1);
+
+}  // namespace ptzmr
