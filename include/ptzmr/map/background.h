@@ -21,7 +21,7 @@ struct BackgroundOptions {
   // (grey levels for 8-bit images). σ = 1.4826 · median over all pixels and frames of |frame − median|
   // (the MAD of the residuals), which moving objects, being rare, do not inflate.
   double inlier_threshold = 6.0;
-  double inlier_sigmas = 3.0;
+  double inlier_sigmas = 4.0;
 
   void Check() const; // throws Error
 };

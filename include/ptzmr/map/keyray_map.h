@@ -27,6 +27,7 @@
 
 #include "ptzmr/features/sift.h"
 #include "ptzmr/geometry/camera.h"
+#include "ptzmr/map/sphere_grid.h"
 
 #include <Eigen/Core>
 #include <cstddef>
@@ -67,11 +68,20 @@ struct KeyRayBuildOptions {
   double max_scale_ratio = 2.0;           // max(s_i, s_j) / min(s_i, s_j) of merged features
   double max_descriptor_distance = 200.0; // L2 on the 0..255 scale (unit SIFT vectors have norm 512)
   // Spatial index cell size; 0 = automatic (a twelfth of the median view's diagonal field of view,
-  // clamped to [0.05°, 10°]).
+  // clamped to [0.5°, 10°]).
   double cell_size_deg = 0.0;
   bool quiet = true; // no progress bar
 
   void Check() const; // throws Error
+};
+
+// What Build() did.
+struct KeyRayBuildStats {
+  int num_features = 0;        // features given
+  int num_unusable = 0;        // features without a ray (outside an invertible lens distortion)
+  int num_candidate_pairs = 0; // pairs passing the ray, scale and descriptor tests
+  int num_unions = 0;          // pairs joined (the rest would have put two features of a view together)
+  int num_key_rays = 0;
 };
 
 class KeyRayMap {
@@ -81,12 +91,13 @@ public:
   KeyRayMap() = default;
   // A map of given key-rays (descriptors: CV_8U, N × 128; row i = key_rays[i]). The key-rays are
   // reordered by cell (stable); use key_rays() afterwards. Throws Error on sizes that disagree, a
-  // cell size outside (0, 90°], a ray that is not finite and unit (±1e-4).
+  // cell size outside [0.1°, 90°], a ray that is not finite and unit (±1e-4).
   KeyRayMap(std::vector<KeyRay> key_rays, cv::Mat descriptors, double cell_size_rad);
 
   // Merges the features of the views (see the file comment). Descriptors CV_32F must hold whole
   // numbers 0..255 (cv::SIFT's); Error otherwise, or on views whose sizes disagree.
-  static KeyRayMap Build(const std::vector<ViewObservations>& views, const KeyRayBuildOptions& options);
+  static KeyRayMap Build(const std::vector<ViewObservations>& views, const KeyRayBuildOptions& options,
+                         KeyRayBuildStats* stats = nullptr);
 
   std::size_t size() const { return key_rays_.size(); }
   bool empty() const { return key_rays_.empty(); }
@@ -98,8 +109,8 @@ public:
   cv::Mat DescriptorsFloat(const std::vector<int>& indices) const;
   // All rows as CV_32F (N × 512 bytes: for a map-wide index, not for per-frame use).
   cv::Mat DescriptorsFloat() const;
-  double cell_size_rad() const { return cell_size_rad_; }
-  int num_cells() const { return static_cast<int>(cell_start_.size()) - 1; }
+  double cell_size_rad() const { return grid_.cell_size_rad(); }
+  const SphereGrid& grid() const { return grid_; }
 
   // Key-rays whose projection at pose lies in front of the camera and inside the image grown by
   // margin_px on every side: x ∈ [−0.5 − m, W − 0.5 + m), y likewise (CameraIntrinsics::Contains
@@ -116,21 +127,9 @@ public:
   std::size_t MemoryBytes() const;
 
 private:
-  struct Grid {
-    int num_bands = 0;
-    std::vector<int> cells_in_band; // per band
-    std::vector<int> first_cell;    // per band, + total at the end
-  };
-  static Grid MakeGrid(double cell_size_rad);
-  static int CellOf(const Grid& grid, const Eigen::Vector3d& ray);
-  // Cells meeting the cone (conservatively), appended as [first, last) cell ranges.
-  void ConeCellRanges(const Eigen::Vector3d& axis, double radius_rad,
-                      std::vector<std::pair<int, int>>* ranges) const;
-
   std::vector<KeyRay> key_rays_;
   cv::Mat descriptors_; // CV_8U N × 128
-  double cell_size_rad_ = 0.0;
-  Grid grid_;
+  SphereGrid grid_;
   std::vector<std::uint32_t> cell_start_; // key-rays of cell c: [cell_start_[c], cell_start_[c + 1])
 };
 
