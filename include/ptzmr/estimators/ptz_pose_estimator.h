@@ -38,8 +38,11 @@ public:
   int Estimate(const std::array<int, kMinSampleSize>& sample, std::array<Model, kMaxNumModels>* models) const;
   // Squared angular residuals in px² (see above).
   void SquaredResiduals(const Model& pose, std::vector<double>* squared_residuals_px2) const;
-  // LO step: a few LM iterations (Huber) of the reprojection error on the inliers.
+  // LO step: LM (local_refine_options(), by default 5 iterations, Huber δ = 2 px) of the reprojection
+  // error on the inliers (principal point 0, no distortion: the pixels are centered and undistorted).
   bool Refine(const std::vector<int>& inliers, Model* pose) const;
+  void set_local_refine_options(const RefineOptions& options) { local_refine_ = options; }
+  const RefineOptions& local_refine_options() const { return local_refine_; }
 
   // Angular residual (px) of one correspondence (slow: builds the rotation; for tests and tools).
   double Residual(const Model& pose, int index) const;
@@ -48,6 +51,7 @@ private:
   std::span<const Eigen::Vector2d> pixels_;
   std::span<const Eigen::Vector3d> rays_;
   TwoPointOptions options_;
+  RefineOptions local_refine_;
 };
 
 struct PtzPoseEstimateOptions {
