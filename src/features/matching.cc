@@ -74,10 +74,6 @@ std::vector<Nearest2> BruteForceNearest(const cv::Mat& query, const cv::Mat& tra
   return nearest;
 }
 
-cv::flann::Index BuildFlann(const cv::Mat& descriptors, int trees) {
-  return cv::flann::Index(descriptors, cv::flann::KDTreeIndexParams(trees), cvflann::FLANN_DIST_L2);
-}
-
 std::vector<Nearest2> FlannNearest(cv::flann::Index& index, const cv::Mat& query, int train_rows,
                                    int checks) {
   std::vector<Nearest2> nearest(static_cast<std::size_t>(query.rows));
@@ -135,7 +131,10 @@ std::vector<Match> MatchDescriptors(const cv::Mat& query_descriptors, const cv::
   return index.Query(query_descriptors);
 }
 
+// Built in place: cv::flann::Index owns a raw pointer and must never be copied or moved.
 struct DescriptorIndex::Flann {
+  Flann(const cv::Mat& descriptors, int trees)
+      : index(descriptors, cv::flann::KDTreeIndexParams(trees), cvflann::FLANN_DIST_L2) {}
   cv::flann::Index index;
 };
 
@@ -144,7 +143,7 @@ DescriptorIndex::DescriptorIndex(const cv::Mat& train_descriptors, const MatchOp
   options_.Check();
   CheckDescriptors(train_, "train");
   if (options_.type == MatcherType::kFlann && !train_.empty()) {
-    flann_ = std::make_unique<Flann>(Flann{BuildFlann(train_, options_.flann_trees)});
+    flann_ = std::make_unique<Flann>(train_, options_.flann_trees);
   }
 }
 
@@ -160,8 +159,8 @@ std::vector<Match> DescriptorIndex::Query(const cv::Mat& query_descriptors) cons
   if (flann_) {
     nearest = FlannNearest(flann_->index, query_descriptors, train_.rows, options_.flann_checks);
     if (options_.mutual) {
-      cv::flann::Index query_index = BuildFlann(query_descriptors, options_.flann_trees);
-      reverse = FlannNearest(query_index, train_, query_descriptors.rows, options_.flann_checks);
+      Flann query_index(query_descriptors, options_.flann_trees);
+      reverse = FlannNearest(query_index.index, train_, query_descriptors.rows, options_.flann_checks);
     }
   } else {
     nearest = BruteForceNearest(query_descriptors, train_);

@@ -74,8 +74,12 @@ struct GatedMatchOptions {
   double gate_radius_px = 20.0;
   // Ratio test among the candidates inside the gate (one candidate alone passes it).
   double max_ratio = 0.8;
-  // Keep only matches whose descriptor distance is at most this (0 = no limit).
-  double max_distance = 0.0;
+  // Keep only matches whose descriptor distance is at most this (0 = no limit). A gate often holds a
+  // single candidate, which the ratio test cannot reject, so gating needs an absolute bound. OpenCV's
+  // SIFT descriptors have norm 512; measured on a real texture (tests/features/matching_test.cc):
+  // correct matches at median distance ≈ 66, wrong ones ≈ 420; 250 keeps 97 % of the correct ones and
+  // cuts wrong matches from 11 % to 1.3 %.
+  double max_distance = 250.0;
   // Mutual check: the frame feature must also be the candidate's nearest among the frame features
   // inside the candidate's gate (the gate is symmetric, so both sides see the same pairs).
   bool mutual = false;
