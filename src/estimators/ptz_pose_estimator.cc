@@ -1,0 +1,150 @@
+#include "ptzmr/estimators/ptz_pose_estimator.h"
+
+#include "ptzmr/geometry/distortion.h"
+#include "ptzmr/geometry/rotation.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+
+namespace ptzmr {
+
+namespace {
+
+RefineOptions DefaultLocalRefineOptions() {
+  RefineOptions options;
+  options.max_iterations = 5;
+  options.loss = RobustLoss::kHuber;
+  options.loss_scale_px = 2.0;
+  return options;
+}
+
+} // namespace
+
+PtzPoseEstimator::PtzPoseEstimator(std::span<const Eigen::Vector2d> pixels_centered,
+                                   std::span<const Eigen::Vector3d> rays_in_mount,
+                                   const TwoPointOptions& options)
+    : pixels_(pixels_centered.first(std::min(pixels_centered.size(), rays_in_mount.size()))),
+      rays_(rays_in_mount.first(std::min(pixels_centered.size(), rays_in_mount.size()))), options_(options),
+      local_refine_(DefaultLocalRefineOptions()) {}
+
+int PtzPoseEstimator::Estimate(const std::array<int, kMinSampleSize>& sample,
+                               std::array<Model, kMaxNumModels>* models) const {
+  const size_t i = static_cast<size_t>(sample[0]), j = static_cast<size_t>(sample[1]);
+  return SolveTwoPoint({pixels_[i], pixels_[j]}, {rays_[i], rays_[j]}, options_, models);
+}
+
+void PtzPoseEstimator::SquaredResiduals(const Model& pose, std::vector<double>* squared_residuals_px2) const {
+  const size_t n = pixels_.size();
+  squared_residuals_px2->resize(n);
+  // cam_from_mount = R(θ, φ)ᵀ, applied row-wise.
+  const Eigen::Matrix3d cam_from_mount = MountFromCam(pose.pan_rad, pose.tilt_rad).transpose();
+  const double f = pose.focal_px;
+  const double f2 = f * f;
+  double* out = squared_residuals_px2->data();
+  for (size_t k = 0; k < n; ++k) {
+    const Eigen::Vector3d p = cam_from_mount * rays_[k];
+    const Eigen::Vector2d& x = pixels_[k];
+    const double inv_b = 1.0 / std::sqrt(x.squaredNorm() + f2);
+    const Eigen::Vector3d b(x.x() * inv_b, x.y() * inv_b, f * inv_b);
+    out[k] = f2 * (b - p).squaredNorm();
+  }
+}
+
+double PtzPoseEstimator::Residual(const Model& pose, int index) const {
+  const size_t k = static_cast<size_t>(index);
+  const Eigen::Vector3d p = MountFromCam(pose.pan_rad, pose.tilt_rad).transpose() * rays_[k];
+  const Eigen::Vector3d b = Eigen::Vector3d(pixels_[k].x(), pixels_[k].y(), pose.focal_px).normalized();
+  return pose.focal_px * (b - p).norm();
+}
+
+bool PtzPoseEstimator::Refine(const std::vector<int>& inliers, Model* pose) const {
+  CameraIntrinsics centered; // principal point (0, 0), no distortion
+  const RefineReport report = RefinePtzPoseOnIndices(pixels_, rays_, centered, *pose, local_refine_, inliers);
+  if (!report.success)
+    return false;
+  *pose = report.pose;
+  return true;
+}
+
+void PtzPoseEstimateOptions::Check() const {
+  ransac.Check();
+  two_point.Check();
+  refine.Check();
+}
+
+namespace {
+
+template <class Sampler, class LocalOptimizer>
+void RunRansac(const PtzPoseEstimator& estimator, const RansacOptions& options,
+               RansacReport<PtzPose>* report) {
+  Ransac<PtzPoseEstimator, Sampler, MsacScorer, LocalOptimizer> ransac(options);
+  ransac.Estimate(estimator, report);
+}
+
+} // namespace
+
+PtzPoseEstimateReport EstimatePtzPose(std::span<const Eigen::Vector2d> pixels,
+                                      std::span<const Eigen::Vector3d> rays_in_mount,
+                                      const CameraIntrinsics& intrinsics,
+                                      const PtzPoseEstimateOptions& options, double focal_guess_px) {
+  PtzPoseEstimateReport out;
+  const size_t n = std::min(pixels.size(), rays_in_mount.size());
+  std::vector<Eigen::Vector2d> centered(n);
+  const bool undistort = !intrinsics.distortion.IsZero() && focal_guess_px > 0.0;
+  const Eigen::Vector2d principal(intrinsics.cx, intrinsics.cy);
+  for (size_t i = 0; i < n; ++i) {
+    centered[i] = pixels[i] - principal;
+    Eigen::Vector2d normalized;
+    if (undistort && Undistort(intrinsics.distortion, centered[i] / focal_guess_px, &normalized))
+      centered[i] = normalized * focal_guess_px;
+  }
+  PtzPoseEstimator estimator(centered, rays_in_mount.first(n), options.two_point);
+  RefineOptions lo = options.refine;
+  lo.max_iterations = std::min(lo.max_iterations, 5);
+  estimator.set_local_refine_options(lo);
+
+  if (options.prosac) {
+    if (options.local_optimization)
+      RunRansac<ProsacSampler, RefineLocalOptimization>(estimator, options.ransac, &out.ransac);
+    else
+      RunRansac<ProsacSampler, NoLocalOptimization>(estimator, options.ransac, &out.ransac);
+  } else {
+    if (options.local_optimization)
+      RunRansac<UniformSampler, RefineLocalOptimization>(estimator, options.ransac, &out.ransac);
+    else
+      RunRansac<UniformSampler, NoLocalOptimization>(estimator, options.ransac, &out.ransac);
+  }
+  out.pose = out.ransac.model;
+  if (!out.ransac.success)
+    return out;
+
+  // Refine on the inliers; if the inlier set changes at the refined pose, once more on the new set.
+  std::vector<double> residuals;
+  const double t2 = options.ransac.max_error * options.ransac.max_error;
+  for (int pass = 0; pass < 2; ++pass) {
+    RefineReport refined = RefinePtzPose(pixels.first(n), rays_in_mount.first(n), intrinsics, out.pose,
+                                         options.refine, out.ransac.inlier_mask);
+    if (!refined.success)
+      break;
+    out.refine = refined;
+    out.pose = out.refine.pose;
+    estimator.SquaredResiduals(out.pose, &residuals);
+    bool changed = false;
+    int inliers = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const char inlier = residuals[i] < t2 ? 1 : 0;
+      changed = changed || inlier != out.ransac.inlier_mask[i];
+      out.ransac.inlier_mask[i] = inlier;
+      inliers += inlier;
+    }
+    out.ransac.num_inliers = inliers;
+    out.ransac.inlier_ratio = n > 0 ? static_cast<double>(inliers) / static_cast<double>(n) : 0.0;
+    if (!changed)
+      break;
+  }
+  out.success = out.refine.success && out.ransac.num_inliers > PtzPoseEstimator::kMinSampleSize;
+  return out;
+}
+
+} // namespace ptzmr
