@@ -1,0 +1,84 @@
+// Stage 2 of the map builder: the poses of the background views.
+//
+//  1. Pair candidates: with readings (pan, tilt, focal of views.csv), only pairs whose fields of view
+//     can overlap — the angle between the optical axes below the sum of the half-diagonal fields of
+//     view plus a margin for reading errors; without readings, every pair.
+//  2. Each candidate: ratio-test matches and the relative rotation + focal lengths (pairwise.h).
+//  3. The view graph keeps the verified pairs; its largest connected component is posed, every other
+//     view is reported by name with the reason (no features, no verified pair, another component).
+//  4. Initial poses: the readings where a view has pan and tilt, chained along a maximum spanning tree
+//     of the strongest pairs (most inliers) elsewhere; focal lengths from the readings or the median
+//     of the pairwise estimates.
+//  5. Global bundle adjustment (bundle.h) over all inlier matches, gauge from the readings.
+#pragma once
+
+#include "ptzmr/features/sift.h"
+#include "ptzmr/geometry/camera.h"
+#include "ptzmr/map/bundle.h"
+#include "ptzmr/map/pairwise.h"
+
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace ptzmr {
+
+// One background view: its features and the camera's approximate readings (any may be missing).
+struct ViewFeatures {
+  std::string name;
+  FeatureSet features;
+  std::optional<double> pan_deg, tilt_deg, focal_px;
+};
+
+struct ViewPosesOptions {
+  PairwiseOptions pairwise;
+  BundleOptions bundle;
+  // Extra angle allowed between optical axes of a candidate pair beyond the sum of the half-diagonal
+  // fields of view (reading errors), degrees; and the relative focal error assumed of the readings.
+  double overlap_margin_deg = 8.0;
+  double focal_reading_tolerance = 0.2;
+  // Fewer features than this: the view is reported as featureless and left out.
+  int min_features = 30;
+  int num_threads = 0; // pairwise matching threads; 0 = hardware concurrency
+  bool quiet = true;   // no progress bar
+
+  void Check() const;
+};
+
+struct PairEdge {
+  int view_a = 0, view_b = 0;
+  PairwiseResult result;
+};
+
+struct DroppedView {
+  int view = 0;
+  std::string name;
+  std::string reason;
+};
+
+struct ViewPosesReport {
+  bool success = false;
+  std::vector<PtzPose> poses; // one per input view (meaningful only where kept)
+  std::vector<bool> kept;     // posed views
+  std::vector<DroppedView> dropped;
+  std::vector<PtzPose> initial_poses; // before bundle adjustment
+  int num_candidate_pairs = 0;
+  int num_verified_pairs = 0;
+  std::vector<PairEdge> pairs; // verified pairs
+  BundleReport bundle;
+  double pairwise_seconds = 0.0;
+  double bundle_seconds = 0.0;
+};
+
+// Candidate pairs (a < b) by the overlap test above.
+std::vector<std::pair<int, int>> CandidatePairs(const std::vector<ViewFeatures>& views,
+                                                const CameraIntrinsics& intrinsics,
+                                                const ViewPosesOptions& options);
+
+// Stages 2.1–2.5. Throws Error on bad options or when fewer than two views can be posed together
+// (the message names the views and why).
+ViewPosesReport EstimateViewPoses(const std::vector<ViewFeatures>& views, const CameraIntrinsics& intrinsics,
+                                  const ViewPosesOptions& options);
+
+} // namespace ptzmr

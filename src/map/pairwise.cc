@@ -1,0 +1,238 @@
+#include "ptzmr/map/pairwise.h"
+
+#include "ptzmr/util/error.h"
+
+#include <Eigen/Geometry>
+#include <ceres/ceres.h>
+#include <cmath>
+
+namespace ptzmr {
+namespace {
+
+// Pixel relative to the principal point, with the lens distortion removed (at focal_px).
+Eigen::Vector2d CenteredUndistorted(const Eigen::Vector2d& pixel, const CameraIntrinsics& intrinsics,
+                                    double focal_px) {
+  const Eigen::Vector2d centered(pixel.x() - intrinsics.cx, pixel.y() - intrinsics.cy);
+  if (intrinsics.distortion.IsZero())
+    return centered;
+  Eigen::Vector2d normalized;
+  if (!Undistort(intrinsics.distortion, centered / focal_px, &normalized))
+    return centered;
+  return normalized * focal_px;
+}
+
+// The pixel-equivalent weight of a chord between rays of views with focal lengths fa, fb (bundle.h).
+template <typename T> T ChordScale(const T& fa, const T& fb) {
+  return T(std::sqrt(2.0)) * fa * fb / sqrt(fa * fa + fb * fb);
+}
+
+// Rotation of a camera that only rotates, both focal lengths given: two rays per view fix
+// cam_a_from_cam_b. The triad is built on the bisector and the difference of the two rays, so both
+// points count alike (Horn 1987's symmetric form of the TRIAD).
+struct KnownFocalRotationEstimator {
+  static constexpr int kMinSampleSize = 2;
+  static constexpr int kMaxNumModels = 1;
+  using Model = Eigen::Matrix3d;
+
+  std::vector<Eigen::Vector3d> rays_a, rays_b; // unit rays in the cameras
+  double scale = 1.0;                          // ChordScale(fa, fb)
+
+  int NumData() const { return static_cast<int>(rays_a.size()); }
+
+  static bool Triad(const Eigen::Vector3d& p, const Eigen::Vector3d& q, Eigen::Matrix3d* frame) {
+    const Eigen::Vector3d sum = p + q, diff = p - q;
+    if (sum.norm() < 1e-9 || diff.norm() < 1e-4)
+      return false; // antipodal or (nearly) the same ray
+    frame->col(0) = sum.normalized();
+    frame->col(1) = diff.normalized();
+    frame->col(2) = frame->col(0).cross(frame->col(1));
+    return true;
+  }
+
+  int Estimate(const std::array<int, 2>& sample, std::array<Model, 1>* models) const {
+    Eigen::Matrix3d fa, fb;
+    const auto i = static_cast<std::size_t>(sample[0]), j = static_cast<std::size_t>(sample[1]);
+    if (!Triad(rays_a[i], rays_a[j], &fa) || !Triad(rays_b[i], rays_b[j], &fb))
+      return 0;
+    (*models)[0] = fa * fb.transpose();
+    return 1;
+  }
+
+  void SquaredResiduals(const Model& r, std::vector<double>* squared) const {
+    squared->resize(rays_a.size());
+    for (std::size_t k = 0; k < rays_a.size(); ++k) {
+      (*squared)[k] = scale * scale * (rays_a[k] - r * rays_b[k]).squaredNorm();
+    }
+  }
+
+  bool Refine(const std::vector<int>&, Model*) const { return false; }
+};
+
+// residual = ChordScale(fa, fb) · (ray_a(fa) − R ray_b(fb)) over (R as a quaternion, log fa, log fb).
+struct PairRayCost {
+  PairRayCost(const Eigen::Vector2d& a, const Eigen::Vector2d& b) : a_(a), b_(b) {}
+  template <typename T> bool operator()(const T* q, const T* log_fa, const T* log_fb, T* residual) const {
+    const T fa = exp(log_fa[0]), fb = exp(log_fb[0]);
+    Eigen::Matrix<T, 3, 1> ra(T(a_.x()), T(a_.y()), fa), rb(T(b_.x()), T(b_.y()), fb);
+    ra.normalize();
+    rb.normalize();
+    const Eigen::Quaternion<T> rotation(q[3], q[0], q[1], q[2]); // Eigen's storage order x, y, z, w
+    const Eigen::Matrix<T, 3, 1> d = ChordScale(fa, fb) * (ra - rotation * rb);
+    residual[0] = d[0];
+    residual[1] = d[1];
+    residual[2] = d[2];
+    return true;
+  }
+  Eigen::Vector2d a_, b_;
+};
+
+// Least squares over the rotation and both focal lengths on the given correspondences.
+void RefinePair(const std::vector<Eigen::Vector2d>& pa, const std::vector<Eigen::Vector2d>& pb,
+                const std::vector<int>& inliers, double loss_scale_px, Eigen::Matrix3d* rotation, double* fa,
+                double* fb) {
+  Eigen::Quaterniond q(*rotation);
+  double log_fa = std::log(*fa), log_fb = std::log(*fb);
+  ceres::Problem problem;
+  ceres::LossFunction* loss = new ceres::CauchyLoss(loss_scale_px);
+  for (const int k : inliers) {
+    const auto i = static_cast<std::size_t>(k);
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<PairRayCost, 3, 4, 1, 1>(new PairRayCost(pa[i], pb[i])), loss,
+        q.coeffs().data(), &log_fa, &log_fb);
+  }
+  problem.SetManifold(q.coeffs().data(), new ceres::EigenQuaternionManifold);
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.max_num_iterations = 30;
+  options.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  if (!summary.IsSolutionUsable())
+    return;
+  *rotation = q.normalized().toRotationMatrix();
+  *fa = std::exp(log_fa);
+  *fb = std::exp(log_fb);
+}
+
+std::vector<int> Inliers(const std::vector<Eigen::Vector2d>& pa, const std::vector<Eigen::Vector2d>& pb,
+                         const Eigen::Matrix3d& rotation, double fa, double fb, double threshold_px) {
+  std::vector<int> inliers;
+  const double scale = ChordScale(fa, fb);
+  for (std::size_t k = 0; k < pa.size(); ++k) {
+    const Eigen::Vector3d ra = Eigen::Vector3d(pa[k].x(), pa[k].y(), fa).normalized();
+    const Eigen::Vector3d rb = Eigen::Vector3d(pb[k].x(), pb[k].y(), fb).normalized();
+    if (scale * (ra - rotation * rb).norm() < threshold_px)
+      inliers.push_back(static_cast<int>(k));
+  }
+  return inliers;
+}
+
+} // namespace
+
+void PairwiseOptions::Check() const {
+  match.Check();
+  Require(inlier_threshold_px > 0.0, "pairwise: inlier_threshold_px must be positive");
+  Require(max_trials >= 1, "pairwise: max_trials must be at least 1");
+  Require(confidence > 0.0 && confidence < 1.0, "pairwise: confidence must lie in (0, 1)");
+  Require(min_inliers >= 3, "pairwise: min_inliers must be at least 3");
+  Require(min_inliers_base >= 0.0 && min_inlier_ratio >= 0.0 && min_inlier_ratio < 1.0,
+          "pairwise: bad inlier acceptance parameters");
+  Require(min_focal_width_ratio > 0.0 && max_focal_width_ratio > min_focal_width_ratio,
+          "pairwise: bad focal range");
+  Require(focal_search_threshold_factor >= 1.0, "pairwise: focal_search_threshold_factor must be at least 1");
+}
+
+PairwiseResult EstimatePairwise(const FeatureSet& a, const FeatureSet& b, const CameraIntrinsics& intrinsics,
+                                std::optional<double> focal_a_guess_px,
+                                std::optional<double> focal_b_guess_px, const PairwiseOptions& options) {
+  options.Check();
+  PairwiseResult result;
+  if (a.size() < 3 || b.size() < 3)
+    return result;
+  const std::vector<Match> matches = MatchDescriptors(a.descriptors, b.descriptors, options.match);
+  result.num_putative = static_cast<int>(matches.size());
+  if (result.num_putative < options.min_inliers)
+    return result;
+
+  // Focal hypotheses: the readings (one reading stands for both), else a sweep over zoom levels
+  // with one focal length for both views; the refinement frees both.
+  const double width = static_cast<double>(intrinsics.width);
+  std::vector<std::pair<double, double>> hypotheses;
+  if (focal_a_guess_px || focal_b_guess_px) {
+    const double fa = focal_a_guess_px.value_or(*focal_b_guess_px);
+    hypotheses.emplace_back(fa, focal_b_guess_px.value_or(fa));
+  } else {
+    for (const double k : {0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0})
+      hypotheses.emplace_back(k * width, k * width);
+  }
+
+  std::vector<Eigen::Vector2d> pa, pb;
+  pa.reserve(matches.size());
+  pb.reserve(matches.size());
+  const double f_undistort = hypotheses.front().first;
+  for (const Match& m : matches) {
+    pa.push_back(CenteredUndistorted(a.Pixel(static_cast<std::size_t>(m.query)), intrinsics, f_undistort));
+    pb.push_back(CenteredUndistorted(b.Pixel(static_cast<std::size_t>(m.train)), intrinsics, f_undistort));
+  }
+
+  // RANSAC for the rotation at each hypothesis, with a threshold loose enough for the focal error
+  // of a reading; the best hypothesis is then refined.
+  RansacOptions ransac_options;
+  ransac_options.max_error = options.inlier_threshold_px * options.focal_search_threshold_factor;
+  ransac_options.max_trials = options.max_trials;
+  ransac_options.confidence = options.confidence;
+  ransac_options.seed = options.seed;
+  int best_inliers = -1;
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  double fa = 0.0, fb = 0.0;
+  std::vector<int> inliers;
+  for (const auto& [ha, hb] : hypotheses) {
+    KnownFocalRotationEstimator estimator;
+    estimator.scale = ChordScale(ha, hb);
+    for (std::size_t k = 0; k < pa.size(); ++k) {
+      estimator.rays_a.push_back(Eigen::Vector3d(pa[k].x(), pa[k].y(), ha).normalized());
+      estimator.rays_b.push_back(Eigen::Vector3d(pb[k].x(), pb[k].y(), hb).normalized());
+    }
+    Ransac<KnownFocalRotationEstimator> ransac(ransac_options);
+    const RansacReport<Eigen::Matrix3d> report = ransac.Estimate(estimator);
+    if (report.num_inliers <= best_inliers || report.num_inliers < 3)
+      continue;
+    best_inliers = report.num_inliers;
+    rotation = report.model;
+    fa = ha;
+    fb = hb;
+    inliers.clear();
+    for (std::size_t k = 0; k < report.inlier_mask.size(); ++k) {
+      if (report.inlier_mask[k])
+        inliers.push_back(static_cast<int>(k));
+    }
+  }
+  if (best_inliers < options.min_inliers)
+    return result;
+
+  // Refine on the loose inliers, then twice on the inliers at the final threshold.
+  for (int round = 0; round < 3; ++round) {
+    RefinePair(pa, pb, inliers, 0.5 * options.inlier_threshold_px, &rotation, &fa, &fb);
+    if (!(fa > options.min_focal_width_ratio * width && fa < options.max_focal_width_ratio * width &&
+          fb > options.min_focal_width_ratio * width && fb < options.max_focal_width_ratio * width)) {
+      return result;
+    }
+    inliers = Inliers(pa, pb, rotation, fa, fb, options.inlier_threshold_px);
+    if (static_cast<int>(inliers.size()) < options.min_inliers)
+      return result;
+  }
+
+  for (const int k : inliers) {
+    const Match& m = matches[static_cast<std::size_t>(k)];
+    result.inliers.emplace_back(m.query, m.train);
+  }
+  result.num_inliers = static_cast<int>(result.inliers.size());
+  result.cam_a_from_cam_b = rotation;
+  result.focal_a_px = fa;
+  result.focal_b_px = fb;
+  const double needed = options.min_inliers_base + options.min_inlier_ratio * result.num_putative;
+  result.success = result.num_inliers >= options.min_inliers && result.num_inliers >= needed;
+  return result;
+}
+
+} // namespace ptzmr
