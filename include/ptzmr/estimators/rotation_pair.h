@@ -15,9 +15,11 @@
 //
 // Two-point solver with both focal lengths known: R alone, from the symmetric triad.
 //
-// The estimator's residual is the angle between c1 and R c2 in pixels, √(f1 f2) · |b1 − R b2|
-// (b = c/|c|; chord, as in ptz_pose_estimator.h), symmetric in the two views. Refine (LO and final)
-// is Levenberg–Marquardt on that residual over the rotation (local so(3) increment) and, unless
+// The estimator's residual is the symmetric transfer error in px: view 2's pixel mapped into view 1
+// by K1 R K2⁻¹ and view 1's into view 2 by K2 Rᵀ K1⁻¹; SquaredResiduals gives the mean of the two
+// squared errors. Pixels, not the angle times a focal length: with the focal lengths free, an angle
+// scaled by f would call every match an inlier of a model with a tiny f. Refine (LO and final) is
+// Levenberg–Marquardt on those residuals over the rotation (local so(3) increment) and, unless
 // fixed, both focal lengths independently — so a wrong ratio guess is corrected on the inliers.
 #pragma once
 
@@ -64,6 +66,13 @@ int SolveRotationPairKnownFocals(const std::array<Eigen::Vector2d, 2>& pixels1_c
                                  double focal2_px, const RotationPairOptions& options,
                                  RotationPairModel* model);
 
+// Transfer residuals of one match, (forward: view 2 → view 1; backward: view 1 → view 2), px, and
+// their 4×5 Jacobian w.r.t. (δ, f1, f2), δ the right so(3) increment of cam1_from_cam2
+// (R = R0 · Exp([δ]×)). False if the point is behind either camera. Exposed for tests.
+bool RotationPairTransferResidual(const Eigen::Vector2d& x1_centered, const Eigen::Vector2d& x2_centered,
+                                  const RotationPairModel& model, Eigen::Vector4d* residual,
+                                  Eigen::Matrix<double, 4, 5>* jacobian);
+
 class RotationPairEstimator {
 public:
   static constexpr int kMinSampleSize = 2;
@@ -93,8 +102,11 @@ struct RotationPairReport {
   RansacReport<RotationPairModel> ransac; // inlier_mask re-evaluated after the refinement
 };
 
-// RANSAC (MSAC, LO) with RotationPairEstimator, then Refine on all inliers (a few more iterations),
-// inliers recomputed at the refined model. No exceptions (options must pass Check()).
+// RANSAC (MSAC, LO) with RotationPairEstimator (ransac_options.max_error: px of transfer error),
+// then Refine on all inliers (longer), inliers recomputed at the refined model and refined again
+// while they change. A focal_ratio guess far from the truth (e.g. 1 for views 30 % apart in zoom)
+// still converges through LO but costs many more trials: pass the ratio of the readings if known.
+// No exceptions (options must pass Check()).
 RotationPairReport EstimateRotationPair(std::span<const Eigen::Vector2d> pixels1_centered,
                                         std::span<const Eigen::Vector2d> pixels2_centered,
                                         const RotationPairOptions& options,
