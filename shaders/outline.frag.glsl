@@ -1,0 +1,5 @@
+#version 450 core
+uniform vec4 u_color;
+out vec4 out_color;
+
+void main() { out_color = u_color; }

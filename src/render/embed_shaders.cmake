@@ -1,0 +1,16 @@
+# Build step: embeds every shaders/*.glsl into one C++ source (raw string literals), so the program
+# finds its shaders from any folder. Called with -DSHADER_DIR=... -DOUTPUT=...
+file(GLOB shader_files ${SHADER_DIR}/*.glsl)
+list(SORT shader_files)
+set(body "// Generated from shaders/*.glsl by src/render/embed_shaders.cmake. Do not edit.\n")
+string(APPEND body "#include <cstring>\n#include <string>\n\n#include \"gl_program.h\"\n#include \"ptzmr/util/error.h\"\n\n")
+string(APPEND body "namespace ptzmr::render::internal {\nnamespace {\nstruct EmbeddedFile {\n  const char* name;\n  const char* text;\n};\nconst EmbeddedFile kShaders[] = {\n")
+foreach(file IN LISTS shader_files)
+  get_filename_component(name ${file} NAME)
+  file(READ ${file} text)
+  string(APPEND body "    {\"${name}\", R\"ptzmr_glsl(${text})ptzmr_glsl\"},\n")
+endforeach()
+string(APPEND body "};\n}  // namespace\n\nconst char* EmbeddedShader(const std::string& name) {\n")
+string(APPEND body "  for (const EmbeddedFile& file : kShaders) {\n    if (name == file.name) return file.text;\n  }\n")
+string(APPEND body "  throw Error(\"no embedded shader \" + name);\n}\n\n}  // namespace ptzmr::render::internal\n")
+file(WRITE ${OUTPUT} "${body}")
