@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <type_traits>
 
 namespace ptzmr {
 namespace {
@@ -80,8 +81,11 @@ cv::Mat Background(const std::vector<cv::Mat>& frames, const BackgroundOptions& 
   cv::Mat mask = cv::Mat::zeros(rows, cols, CV_8U);
   // Two frames: the median is their mean; nothing can be told apart from noise.
   const bool reject = frames.size() >= 3;
-  const float threshold = static_cast<float>(
-      std::max(options.inlier_threshold, options.inlier_sigmas * NoiseSigma<T>(frames, median)));
+  const double depth_scale = std::is_same_v<T, float>           ? 1.0 / 255.0
+                             : std::is_same_v<T, std::uint16_t> ? 257.0
+                                                                : 1.0;
+  const float threshold = static_cast<float>(std::max(options.inlier_threshold * depth_scale,
+                                                      options.inlier_sigmas * NoiseSigma<T>(frames, median)));
   const std::size_t n = frames.size();
   cv::parallel_for_(cv::Range(0, rows), [&](const cv::Range& range) {
     std::vector<const T*> src(n);

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <mutex>
 #include <numeric>
 #include <string>
@@ -174,6 +175,12 @@ double VisibleConeRadius(const PtzPose& pose, const CameraIntrinsics& intr, doub
   return std::min(kPi, 1.01 * max_angle + 1e-6);
 }
 
+// d/dr of r·(1 + k1 r² + k2 r⁴ + k3 r⁶).
+double RadialSlope(const LensDistortion& d, double r) {
+  const double r2 = r * r;
+  return 1.0 + 3.0 * d.k1 * r2 + 5.0 * d.k2 * r2 * r2 + 7.0 * d.k3 * r2 * r2 * r2;
+}
+
 double AutomaticCellSizeRad(const std::vector<ViewObservations>& views) {
   std::vector<double> fovs;
   for (const ViewObservations& v : views) {
@@ -202,6 +209,25 @@ void KeyRayBuildOptions::Check() const {
           "key-ray map: max_descriptor_distance must be ≥ 0");
   Require(cell_size_deg == 0.0 || (cell_size_deg >= 0.1 && cell_size_deg <= 90.0),
           "key-ray map: cell_size_deg must be 0 (automatic) or in [0.1, 90]");
+}
+
+double DistortionValidRadius(const LensDistortion& distortion) {
+  if (distortion.k1 == 0.0 && distortion.k2 == 0.0 && distortion.k3 == 0.0) {
+    return std::numeric_limits<double>::infinity();
+  }
+  constexpr double kStep = 1e-3;
+  for (double r = kStep; r <= 10.0; r += kStep) {
+    if (RadialSlope(distortion, r) > 0.0)
+      continue;
+    double lo = r - kStep;
+    double hi = r;
+    for (int i = 0; i < 60; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (RadialSlope(distortion, mid) > 0.0 ? lo : hi) = mid;
+    }
+    return hi;
+  }
+  return std::numeric_limits<double>::infinity();
 }
 
 double PixelAngleRad(const Eigen::Vector2d& pixel, const PtzPose& pose, const CameraIntrinsics& intr) {
@@ -324,6 +350,8 @@ void KeyRayMap::QueryVisible(const PtzPose& pose, const CameraIntrinsics& intr, 
   grid_.ConeCells(mount_from_cam.col(2), VisibleConeRadius(pose, intr, margin_px), &ranges);
   std::sort(ranges.begin(), ranges.end());
   const bool pinhole = intr.distortion.IsZero();
+  const double valid_radius = DistortionValidRadius(intr.distortion);
+  const double valid_radius2 = valid_radius * valid_radius;
   auto inside = [&](const Eigen::Vector2d& p) {
     return p.x() >= x_min && p.x() < x_max && p.y() >= y_min && p.y() < y_max;
   };
@@ -337,6 +365,8 @@ void KeyRayMap::QueryVisible(const PtzPose& pose, const CameraIntrinsics& intr, 
       bool visible = false;
       if (ray_in_cam.z() > 1e-9) {
         const Eigen::Vector2d normalized = ray_in_cam.head<2>() / ray_in_cam.z();
+        if (!pinhole && !(normalized.squaredNorm() < valid_radius2))
+          continue;
         const Eigen::Vector2d pixel =
             pose.focal_px * (pinhole ? normalized : Distort(intr.distortion, normalized)) +
             Eigen::Vector2d(intr.cx, intr.cy);

@@ -17,8 +17,9 @@ namespace ptzmr {
 struct BackgroundOptions {
   // Average the inliers around the median (true) or return the plain median (false).
   bool average_inliers = true;
-  // Inlier test |frame − median| ≤ max(inlier_threshold, inlier_sigmas · σ), in the frames' own units
-  // (grey levels for 8-bit images). σ = 1.4826 · median over all pixels and frames of |frame − median|
+  // Inlier test |frame − median| ≤ max(inlier_threshold, inlier_sigmas · σ). inlier_threshold is in
+  // 8-bit grey levels, scaled to the frames' depth (× 257 for 16-bit, ÷ 255 for float frames, which
+  // are taken to be in [0, 1]). σ = 1.4826 · median over all pixels and frames of |frame − median|
   // (the MAD of the residuals), which moving objects, being rare, do not inflate.
   double inlier_threshold = 6.0;
   double inlier_sigmas = 4.0;

@@ -114,7 +114,9 @@ public:
 
   // Key-rays whose projection at pose lies in front of the camera and inside the image grown by
   // margin_px on every side: x ∈ [−0.5 − m, W − 0.5 + m), y likewise (CameraIntrinsics::Contains
-  // for m = 0), with the lens distortion. Indices increasing.
+  // for m = 0), with the lens distortion. With distortion, rays whose normalized radius |(X/Z, Y/Z)|
+  // is at or beyond DistortionValidRadius() are not visible: there the polynomial folds back and
+  // would put rays from far outside the field of view into the image. Indices increasing.
   std::vector<int> QueryVisible(const PtzPose& pose, const CameraIntrinsics& intrinsics,
                                 double margin_px) const;
   // The same into *indices (cleared first; reuses its capacity on the per-frame path).
@@ -132,6 +134,12 @@ private:
   SphereGrid grid_;
   std::vector<std::uint32_t> cell_start_; // key-rays of cell c: [cell_start_[c], cell_start_[c + 1])
 };
+
+// The normalized radius up to which OpenCV's radial distortion r·(1 + k1 r² + k2 r⁴ + k3 r⁶) grows
+// with r (where the model is a valid, invertible lens): the first r > 0 with a non-positive
+// derivative, found by a scan (step 1e-3) and bisection; +∞ when it grows up to r = 10 (about 84°).
+// Tangential terms are left out: they are far smaller than the radial ones in real lenses.
+double DistortionValidRadius(const LensDistortion& distortion);
 
 // Image angle (cv::KeyPoint::angle convention, degrees in [0, 360)) of the local east at ray in the
 // view at pose: the direction in which a pixel moves when the ray's pan grows. Undefined at the poles.
