@@ -101,7 +101,7 @@ PtzPoseEstimateReport EstimatePtzPose(std::span<const Eigen::Vector2d> pixels,
   }
   PtzPoseEstimator estimator(centered, rays_in_mount.first(n), options.two_point);
   RefineOptions lo = options.refine;
-  lo.max_iterations = std::min(lo.max_iterations, 5);
+  lo.max_iterations = std::min(lo.max_iterations, 3);
   estimator.set_local_refine_options(lo);
 
   if (options.prosac) {

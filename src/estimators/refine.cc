@@ -48,9 +48,11 @@ LossValue EvaluateLoss(RobustLoss loss, double scale, double s) {
 }
 
 // Residual and Jacobian given the rotation's pieces (shared by the public function and the loop).
-bool ResidualAt(const Eigen::Vector2d& pixel, const Eigen::Vector3d& m, const CameraIntrinsics& intr,
-                double cos_pan, double sin_pan, double cos_tilt, double sin_tilt, double focal,
-                Eigen::Vector2d* residual, Eigen::Matrix<double, 2, 3>* jacobian) {
+[[gnu::always_inline]] inline bool ResidualAt(const Eigen::Vector2d& pixel, const Eigen::Vector3d& m,
+                                              const CameraIntrinsics& intr, double cos_pan, double sin_pan,
+                                              double cos_tilt, double sin_tilt, double focal,
+                                              Eigen::Vector2d* residual,
+                                              Eigen::Matrix<double, 2, 3>* jacobian) {
   // q = R_y(θ)ᵀ m, p = R_x(φ)ᵀ q.
   const Eigen::Vector3d q(cos_pan * m.x() - sin_pan * m.z(), m.y(), sin_pan * m.x() + cos_pan * m.z());
   const Eigen::Vector3d p(q.x(), cos_tilt * q.y() + sin_tilt * q.z(), -sin_tilt * q.y() + cos_tilt * q.z());
@@ -60,6 +62,7 @@ bool ResidualAt(const Eigen::Vector2d& pixel, const Eigen::Vector3d& m, const Ca
   const Eigen::Vector2d n(p.x() * inv_z, p.y() * inv_z);
   const bool distorted = !intr.distortion.IsZero();
   const Eigen::Vector2d nd = distorted ? Distort(intr.distortion, n) : n;
+  // (JᵀJ accumulation below dominates the refinement's time; keep this path free of temporaries.)
   *residual = focal * nd + Eigen::Vector2d(intr.cx, intr.cy) - pixel;
   if (jacobian == nullptr)
     return true;
