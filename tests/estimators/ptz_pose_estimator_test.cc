@@ -161,6 +161,42 @@ TEST(EstimatePtzPose, DistortedLensWithAFocalGuess) {
   EXPECT_LT(Chi2(report.pose, truth, report.refine.covariance), 18.5);
 }
 
+TEST(EstimatePtzPose, KnownFocalUsesOnePointSamples) {
+  std::mt19937_64 rng(8);
+  const CameraIntrinsics intr = Hd();
+  for (int trial = 0; trial < 30; ++trial) {
+    const PtzPose truth = RandomPtzPose(&rng);
+    const auto data = MakePtzCorrespondences(truth, intr, 300, 0.5, 0.7, &rng);
+    PtzPoseEstimateOptions options;
+    options.known_focal_px = truth.focal_px;
+    options.ransac.seed = static_cast<uint64_t>(trial);
+    const PtzPoseEstimateReport report = EstimatePtzPose(data.pixels, data.rays_in_mount, intr, options);
+    ASSERT_TRUE(report.success) << trial;
+    EXPECT_EQ(report.pose.focal_px, truth.focal_px);
+    EXPECT_EQ(report.refine.covariance(2, 2), 0.0);
+    // Pan and tilt against their 2×2 covariance: χ²(2) > 13.8 with probability 1e-3.
+    const Eigen::Vector2d e(WrapRad(report.pose.pan_rad - truth.pan_rad),
+                            report.pose.tilt_rad - truth.tilt_rad);
+    const Eigen::Matrix2d cov = report.refine.covariance.topLeftCorner<2, 2>();
+    EXPECT_LT(e.dot(cov.ldlt().solve(e)), 13.8) << trial;
+    // 70 % outliers with one-point samples: few trials (log(1e-4)/log(0.7) ≈ 26 at the true ratio).
+    EXPECT_LT(report.ransac.num_trials, 60) << trial;
+  }
+  // The one-point estimator on its own: exact on noise-free data.
+  const PtzPose truth = PtzPose::FromDegrees(120, -35, 1800);
+  const auto data = MakePtzCorrespondences(truth, intr, 50, 0.0, 0.0, &rng);
+  const std::vector<Eigen::Vector2d> centered = Centered(data.pixels, intr);
+  PtzPanTiltEstimator estimator(centered, data.rays_in_mount, truth.focal_px);
+  std::array<PtzPose, 2> models;
+  const int n = estimator.Estimate({7}, &models);
+  ASSERT_GE(n, 1);
+  double best = 1.0;
+  for (int i = 0; i < n; ++i)
+    best = std::min(best, std::abs(WrapRad(models[static_cast<size_t>(i)].pan_rad - truth.pan_rad)) +
+                              std::abs(models[static_cast<size_t>(i)].tilt_rad - truth.tilt_rad));
+  EXPECT_LT(best, 1e-10);
+}
+
 TEST(EstimatePtzPose, FailsCleanlyWithoutConsensus) {
   std::mt19937_64 rng(6);
   const CameraIntrinsics intr = Hd();
@@ -190,6 +226,9 @@ TEST(PtzPoseEstimateOptions, CheckForwardsToEachPart) {
   EXPECT_THROW(options.Check(), Error);
   options = PtzPoseEstimateOptions();
   options.refine.loss_scale_px = -1;
+  EXPECT_THROW(options.Check(), Error);
+  options = PtzPoseEstimateOptions();
+  options.known_focal_px = -5;
   EXPECT_THROW(options.Check(), Error);
 }
 

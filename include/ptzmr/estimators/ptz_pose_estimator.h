@@ -54,13 +54,43 @@ private:
   RefineOptions local_refine_;
 };
 
+// The same with the focal length known (zoom unchanged since the last pose, or read from the
+// camera): one-point samples (SolveOnePointKnownFocal), pan and tilt only, same residual.
+class PtzPanTiltEstimator {
+public:
+  static constexpr int kMinSampleSize = 1;
+  static constexpr int kMaxNumModels = 2;
+  using Model = PtzPose;
+
+  PtzPanTiltEstimator(std::span<const Eigen::Vector2d> pixels_centered,
+                      std::span<const Eigen::Vector3d> rays_in_mount, double focal_px);
+
+  int NumData() const { return static_cast<int>(pixels_.size()); }
+  int Estimate(const std::array<int, kMinSampleSize>& sample, std::array<Model, kMaxNumModels>* models) const;
+  void SquaredResiduals(const Model& pose, std::vector<double>* squared_residuals_px2) const;
+  // LM on pan and tilt only (local_refine_options() with refine_focal = false).
+  bool Refine(const std::vector<int>& inliers, Model* pose) const;
+  void set_local_refine_options(const RefineOptions& options) { local_refine_ = options; }
+  const RefineOptions& local_refine_options() const { return local_refine_; }
+
+private:
+  std::span<const Eigen::Vector2d> pixels_;
+  std::span<const Eigen::Vector3d> rays_;
+  double focal_px_;
+  RefineOptions local_refine_;
+};
+
 struct PtzPoseEstimateOptions {
   RansacOptions ransac; // ransac.max_error in px of angular residual
   TwoPointOptions two_point;
   RefineOptions refine;
   bool local_optimization = true; // LO-RANSAC with a few LM steps on each new best
   bool prosac = false;            // the correspondences are sorted best first: PROSAC sampling
-  void Check() const;             // throws Error
+  // > 0: the focal length is known — one-point RANSAC over pan and tilt (PtzPanTiltEstimator) and
+  // refinement of pan and tilt only (refine.refine_focal is ignored); the covariance's focal row
+  // and column are 0.
+  double known_focal_px = 0.0;
+  void Check() const; // throws Error
 };
 
 struct PtzPoseEstimateReport {
