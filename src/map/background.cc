@@ -72,7 +72,8 @@ template <typename T> double NoiseSigma(const std::vector<cv::Mat>& frames, cons
 }
 
 template <typename T>
-cv::Mat Background(const std::vector<cv::Mat>& frames, const BackgroundOptions& options, cv::Mat* moving) {
+cv::Mat Background(const std::vector<cv::Mat>& frames, const MedianBackgroundOptions& options,
+                   cv::Mat* moving) {
   const cv::Mat median = MedianImage<T>(frames);
   const int rows = median.rows;
   const int cols = median.cols;
@@ -134,13 +135,13 @@ cv::Mat Background(const std::vector<cv::Mat>& frames, const BackgroundOptions& 
 
 } // namespace
 
-void BackgroundOptions::Check() const {
+void MedianBackgroundOptions::Check() const {
   Require(std::isfinite(inlier_threshold) && inlier_threshold >= 0.0,
           "background: inlier_threshold must be ≥ 0");
   Require(std::isfinite(inlier_sigmas) && inlier_sigmas >= 0.0, "background: inlier_sigmas must be ≥ 0");
 }
 
-cv::Mat MedianBackground(const std::vector<cv::Mat>& frames, const BackgroundOptions& options,
+cv::Mat MedianBackground(const std::vector<cv::Mat>& frames, const MedianBackgroundOptions& options,
                          cv::Mat* moving_mask) {
   options.Check();
   Require(!frames.empty(), "background: no frames");

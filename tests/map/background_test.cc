@@ -96,7 +96,7 @@ TEST(MedianBackground, RemovesOccludersPresentInFewerThanHalfTheFrames) {
 TEST(MedianBackground, AveragingTheInliersIsLessNoisyThanThePlainMedian) {
   const cv::Mat clean = CleanImage(CV_8UC3, 3);
   const Frames f = MakeFrames(clean, 9, 1, 6.0, 4); // noise, one occluder in frames 0 and 1
-  BackgroundOptions plain;
+  MedianBackgroundOptions plain;
   plain.average_inliers = false;
   const double psnr_median = testing::Psnr(MedianBackground(f.frames, plain), clean);
   const double psnr_refined = testing::Psnr(MedianBackground(f.frames), clean);
@@ -133,7 +133,7 @@ TEST(MedianBackground, RefusesBadInput) {
   EXPECT_THROW(MedianBackground({a, cv::Mat(10, 10, CV_8UC1)}), Error);
   EXPECT_THROW(MedianBackground({cv::Mat(), cv::Mat()}), Error);
   EXPECT_THROW(MedianBackground({cv::Mat(4, 4, CV_64FC1), cv::Mat(4, 4, CV_64FC1)}), Error);
-  BackgroundOptions bad;
+  MedianBackgroundOptions bad;
   bad.inlier_sigmas = -1.0;
   EXPECT_THROW(MedianBackground({a, a, a}, bad), Error);
 }

@@ -14,7 +14,7 @@
 
 namespace ptzmr {
 
-struct BackgroundOptions {
+struct MedianBackgroundOptions {
   // Average the inliers around the median (true) or return the plain median (false).
   bool average_inliers = true;
   // Inlier test |frame − median| ≤ max(inlier_threshold, inlier_sigmas · σ). inlier_threshold is in
@@ -27,12 +27,16 @@ struct BackgroundOptions {
   void Check() const; // throws Error
 };
 
+// The first name of MedianBackgroundOptions, kept until map_builder.h moves to the new one. It
+// collides with synth's BackgroundOptions (dataset_synth.h) in a file that includes both headers.
+using BackgroundOptions = MedianBackgroundOptions;
+
 // Background of frames of one view. Frames must be non-empty, of one size and one type, with depth
 // CV_8U, CV_16U or CV_32F and 1–4 channels (Error otherwise). One frame is returned as it is (a copy).
 // With two frames the median is their mean and nothing can be rejected: at least three are needed
 // to remove an object. If moving_mask is given it receives a CV_8U mask of the frames' size, 255
 // where at least one frame's pixel was rejected (something passed there), 0 elsewhere.
-cv::Mat MedianBackground(const std::vector<cv::Mat>& frames, const BackgroundOptions& options = {},
+cv::Mat MedianBackground(const std::vector<cv::Mat>& frames, const MedianBackgroundOptions& options = {},
                          cv::Mat* moving_mask = nullptr);
 
 } // namespace ptzmr
