@@ -142,6 +142,8 @@ PtzPoseEstimateReport EstimatePtzPose(std::span<const Eigen::Vector2d> pixels,
                                       const CameraIntrinsics& intrinsics,
                                       const PtzPoseEstimateOptions& options, double focal_guess_px) {
   PtzPoseEstimateReport out;
+  if (focal_guess_px <= 0.0 && options.known_focal_px > 0.0)
+    focal_guess_px = options.known_focal_px;
   const size_t n = std::min(pixels.size(), rays_in_mount.size());
   std::vector<Eigen::Vector2d> centered(n);
   const bool undistort = !intrinsics.distortion.IsZero() && focal_guess_px > 0.0;
