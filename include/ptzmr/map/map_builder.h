@@ -1,0 +1,62 @@
+// The map builder (`ptzmr map`): background views → poses → seamless panorama → key-ray map.
+//
+//   stage 1  one background per view from its frames (background.h, MedianBackground)
+//   stage 2  SIFT on every background, pairwise rotations, global bundle adjustment (view_graph.h)
+//   stage 3  the equirectangular panorama at the poses (panorama.h, ComposePanorama)
+//   stage 4  the key-ray map of all features at the poses (keyray_map.h, KeyRayMap::Build)
+//
+// Views that cannot be posed (featureless, no overlap, another connected group) are left out and
+// listed with the reason; unreadable or missing files named in views.csv are errors.
+#pragma once
+
+#include "ptzmr/features/sift.h"
+#include "ptzmr/map/background.h"
+#include "ptzmr/map/keyray_map.h"
+#include "ptzmr/map/map_file.h"
+#include "ptzmr/map/panorama.h"
+#include "ptzmr/map/view_graph.h"
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace ptzmr {
+
+struct MapBuildOptions {
+  BackgroundOptions background;
+  SiftOptions sift;
+  ViewPosesOptions poses;
+  PanoramaOptions panorama;
+  KeyRayBuildOptions keyrays;
+  bool make_panorama = true; // stage 3 (the map is usable for tracking without it)
+  bool quiet = true;         // no progress output
+
+  void Check() const;
+};
+
+struct MapBuildTimings {
+  double load_s = 0.0;       // reading the frames
+  double background_s = 0.0; // stage 1
+  double features_s = 0.0;   // stage 2: SIFT
+  double pairwise_s = 0.0;   // stage 2: matching and pairwise rotations
+  double bundle_s = 0.0;     // stage 2: bundle adjustment
+  double panorama_s = 0.0;   // stage 3
+  double keyrays_s = 0.0;    // stage 4
+  double total_s = 0.0;
+};
+
+struct MapBuildReport {
+  PtzMap map;                             // the posed views only
+  std::vector<std::string> dropped_views; // "name: reason", in views.csv order
+  std::vector<std::string> view_names;    // every view of views.csv, in order of first appearance
+  ViewPosesReport poses;                  // indexed like view_names
+  KeyRayBuildStats keyray_stats;
+  int num_frames = 0;
+  MapBuildTimings timings;
+};
+
+// Builds the map from DATASET/background (views.csv and its frames). Throws Error on bad input (a
+// missing or unreadable views.csv or frame, frames of different sizes, fewer than two poseable views).
+MapBuildReport BuildMap(const std::filesystem::path& views_dir, const MapBuildOptions& options);
+
+} // namespace ptzmr
