@@ -1,0 +1,110 @@
+// The live tracker (seed paper Sec. IV-B; issue 4): poses every frame (pan, tilt, focal) against a
+// key-ray map.
+//
+// Per frame:
+//  1. predict the pose: the motion model from the commands (motion_model.h) anchored at the last
+//     tracked pose; without commands, constant velocity from the last two tracked poses;
+//  2. KLT frames (the fast path): the previous frame's inlier features, each carrying its key-ray, are
+//     followed with pyramidal Lucas–Kanade (forward–backward checked, started at the key-ray's
+//     projection at the predicted pose); the pose is solved from these pixel ↔ key-ray pairs, i.e.
+//     against the map every frame, so it cannot drift;
+//  3. SIFT frames (on a schedule, when the KLT set thins out, or when KLT fails): SIFT on the frame
+//     (features layer, keypoint offset corrected), key-rays visible from the prediction plus a margin,
+//     spatially gated ratio-test matching, then the same solve; the inliers seed the next KLT frames;
+//  4. solve: two-point RANSAC and LM refinement (estimators layer, EstimatePtzPose);
+//  5. status (CONVENTIONS §4): `tracked` when the solve has at least min_inliers inliers; otherwise
+//     `predicted` (the prediction) for up to lost_after_frames frames, then `lost`. While lost, or with
+//     no pose yet, SIFT frames match against the whole map (a FLANN index of its strongest key-rays)
+//     with no prior: relocalisation.
+// A bad frame (empty, black, featureless) yields `predicted`/`lost`, never an exception.
+//
+// Frame size: poses are in the frame's own pixels. A frame of another size than the map's camera uses
+// the map's principal point and distortion scaled by width ratio (distortion coefficients act on
+// normalized coordinates, so they do not change); the aspect ratio must agree (checked at the first
+// frame: a different one is reported as `lost` frames with a message, since the map's principal
+// point would not apply).
+#pragma once
+
+#include "ptzmr/estimators/ptz_pose_estimator.h"
+#include "ptzmr/features/matching.h"
+#include "ptzmr/features/sift.h"
+#include "ptzmr/io/dataset.h"
+#include "ptzmr/map/keyray_map.h"
+#include "ptzmr/tracking/motion_model.h"
+
+#include <memory>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace ptzmr {
+
+struct TrackerOptions {
+  SiftOptions sift;                  // detection on SIFT frames
+  GatedMatchOptions gated;           // local matching around the prediction
+  double visible_margin_px = 40.0;   // key-rays projected up to this far outside the frame
+  double lost_gate_radius_px = 80.0; // gate after a failed frame (the prediction is less certain)
+  PtzPoseEstimateOptions estimate;   // RANSAC (max_error px), two-point solver, LM refinement
+  int min_inliers = 12;              // a solve with fewer inliers is not `tracked`
+  double min_inlier_ratio = 0.25;
+
+  // The fast path. use_klt = false runs SIFT on every frame (the paper's method; for benchmarks).
+  bool use_klt = true;
+  int klt_window_px = 21;
+  int klt_levels = 3;
+  double klt_max_fb_error_px = 0.5; // forward–backward consistency
+  int sift_every_frames = 10;       // a SIFT frame at least this often
+  int min_klt_points = 40;          // fewer points followed → SIFT frame
+  int max_klt_points = 300;         // the strongest inliers kept for following
+
+  // Loss and relocalisation.
+  int lost_after_frames = 5;          // failed frames in a row before `lost`
+  int relocalize_max_keyrays = 30000; // size of the global index (strongest key-rays)
+  MatchOptions global_match{MatcherType::kFlann, 0.8, 0.0, false, 4, 64};
+
+  // A frame whose grey-level standard deviation is below this is featureless: `predicted` at once.
+  double min_frame_stddev = 2.0;
+
+  void Check() const; // throws Error
+};
+
+struct TrackerFrameResult {
+  PtzPose pose;
+  PoseStatus status = PoseStatus::kLost;
+  int inliers = 0;
+  bool sift_frame = false;                              // SIFT ran (else KLT only)
+  bool relocalized = false;                             // matched against the whole map
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero(); // of (pan_rad, tilt_rad, focal_px)
+  double seconds = 0.0;                                 // tracking time of this frame (decode excluded)
+  std::string note; // why a frame was not tracked ("black frame", "too few matches", ...)
+};
+
+class Tracker {
+public:
+  // map_camera: the camera the map was built with (its size, principal point, distortion). The map
+  // must outlive the tracker. motion: the motion model of this run (its commands), or nullopt.
+  Tracker(const KeyRayMap& map, const CameraIntrinsics& map_camera, const TrackerOptions& options,
+          std::optional<MotionModel> motion = std::nullopt);
+  ~Tracker();
+  Tracker(const Tracker&) = delete;
+  Tracker& operator=(const Tracker&) = delete;
+
+  // Poses one frame (8-bit, 1 or 3 channels) taken at t_s. Never throws on the frame's content.
+  TrackerFrameResult Track(const cv::Mat& image, double t_s);
+
+  // A frame that was never seen (dropped in live mode): the predicted pose, status predicted/lost.
+  TrackerFrameResult Skip(double t_s);
+
+  // Optional start pose (e.g. the camera's reading) used as the first prediction.
+  void SetInitialPose(const PtzPose& pose, double t_s);
+
+  // Bytes the tracker holds beyond the map (global index, KLT state, buffers).
+  std::size_t MemoryBytes() const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+} // namespace ptzmr
