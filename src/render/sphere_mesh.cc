@@ -34,11 +34,19 @@ SphereMesh MakeSphereMesh(const SphereOptions& options) {
     }
   }
   const auto index = [cols](int r, int c) { return static_cast<std::uint32_t>(r * (cols + 1) + c); };
+  // A ring at ±90° is one point repeated: the triangles with two corners on it are degenerate.
+  const auto is_pole = [&](int r) {
+    const double tilt = tilt_top + (tilt_bottom - tilt_top) * r / rings;
+    return std::abs(std::abs(tilt) - kPi / 2.0) < 1e-9;
+  };
   for (int r = 0; r < rings; ++r) {
     for (int c = 0; c < cols; ++c) {
       // Counter-clockwise seen from the mount (inside), the side every view of the panorama faces.
-      mesh.indices.insert(mesh.indices.end(), {index(r, c), index(r + 1, c), index(r, c + 1)});
-      mesh.indices.insert(mesh.indices.end(), {index(r, c + 1), index(r + 1, c), index(r + 1, c + 1)});
+      if (!is_pole(r))
+        mesh.indices.insert(mesh.indices.end(), {index(r, c), index(r + 1, c), index(r, c + 1)});
+      if (!is_pole(r + 1)) {
+        mesh.indices.insert(mesh.indices.end(), {index(r, c + 1), index(r + 1, c), index(r + 1, c + 1)});
+      }
     }
   }
   return mesh;
