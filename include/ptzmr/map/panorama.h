@@ -9,7 +9,8 @@
 //     distortion) → source pixel, then cv::remap. A view's footprint is its image border projected on
 //     the panorama, with pan wrap and poles handled; views crossing the canvas edge are split in two.
 //  3. Exposure: one gain per view by least squares on the mean intensities of overlaps with a prior
-//     pulling gains to 1 (Brown & Lowe, IJCV 2007, §6, the model of OpenCV's GainCompensator).
+//     pulling gains to 1 (Brown & Lowe, IJCV 2007, §6, the model of OpenCV's GainCompensator, but
+//     with σ_g = 1 instead of 0.1, which would leave ~10 % of an exposure step uncorrected).
 //  4. Seams: at a low resolution (seam_megapix per view), by graph cut on colour and gradient
 //     (cv::detail::GraphCutSeamFinder), Voronoi, or none.
 //  5. Blend: multi-band (cv::detail::MultiBandBlender, Burt & Adelson 1983), or feather.
