@@ -1,0 +1,178 @@
+// ptzmr render and ptzmr export-gltf end to end: a map (real panorama) and a live sequence rendered
+// along a real PTZ trajectory; re-rendering the panorama at each frame's pose reproduces the frame
+// (after matching its gain); outputs appear complete or not at all; bad input is one clear line.
+#include "ptzmr/geometry/angles.h"
+#include "ptzmr/io/dataset.h"
+#include "ptzmr/map/map_file.h"
+#include "ptzmr/render/gltf_content.h"
+#include "render_test_util.h"
+
+#include <fstream>
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+namespace ptzmr::render {
+namespace {
+
+using ptzmr::testing::RunPtzmr;
+using ptzmr::testing::TempDir;
+
+struct Sequence {
+  std::filesystem::path map, poses, video;
+  std::vector<cv::Mat> frames;
+};
+
+// Frames of basketball-seq1 (focal scaled to 320 px wide), rendered from the panorama with a gain.
+Sequence MakeSequence(const TempDir& dir, const std::string& panorama_name, double gain, int count) {
+  Sequence s;
+  const cv::Mat& panorama = testing::RealPanorama(panorama_name, 2048);
+  PtzMap map;
+  map.camera = CameraIntrinsics::Centered(320, 180);
+  // No key-rays (rendering does not use them), but a valid index: a default KeyRayMap has cell size 0,
+  // which LoadMap rejects.
+  map.keyrays = KeyRayMap({}, cv::Mat(0, KeyRayMap::kDescriptorDim, CV_8U), DegToRad(2.0));
+  cv::cvtColor(panorama, map.panorama, cv::COLOR_BGR2BGRA);
+  s.map = dir / "scene.ptzmap";
+  SaveMap(s.map, map);
+  const std::vector<TrajectoryRow> trajectory =
+      ReadTrajectory(ptzmr::testing::SharedData("trajectories/basketball-seq1.csv"));
+  s.video = dir / "video";
+  std::filesystem::create_directories(s.video);
+  std::vector<FramePoseRow> rows;
+  for (int i = 0; i < count; ++i) {
+    const TrajectoryRow& t = trajectory[static_cast<std::size_t>(i * 7)];
+    FramePoseRow row;
+    row.frame = i;
+    row.t_s = i / 30.0;
+    row.pan_deg = t.pan_deg + 60.0 * i / count; // sweep further so the frames differ
+    row.tilt_deg = t.tilt_deg;
+    row.focal_px = t.focal_px * 320.0 / 1280.0;
+    row.status = PoseStatus::kTracked;
+    rows.push_back(row);
+    cv::Mat frame = testing::ReferenceView(
+        panorama, PtzPose::FromDegrees(row.pan_deg, row.tilt_deg, row.focal_px), map.camera);
+    frame.convertTo(frame, -1, gain);
+    char name[32];
+    std::snprintf(name, sizeof(name), "%04d.png", i);
+    cv::imwrite((s.video / name).string(), frame);
+    s.frames.push_back(frame);
+  }
+  s.poses = dir / "poses.csv";
+  WritePoses(s.poses, rows);
+  return s;
+}
+
+// PSNR after scaling the rendering by the least-squares gain to the frame.
+double GainMatchedPsnr(const cv::Mat& rendered_bgr, const cv::Mat& frame) {
+  cv::Mat r, f;
+  rendered_bgr.convertTo(r, CV_64F);
+  frame.convertTo(f, CV_64F);
+  const double gain = r.dot(f) / std::max(r.dot(r), 1e-9);
+  cv::Mat scaled;
+  rendered_bgr.convertTo(scaled, -1, gain);
+  return ptzmr::testing::Psnr(scaled, frame);
+}
+
+void ExpectRerenderReproducesFrames(const std::string& panorama_name) {
+  TempDir dir;
+  const Sequence s = MakeSequence(dir, panorama_name, 0.85, 4);
+  const std::filesystem::path out = dir / "out";
+  const auto result =
+      RunPtzmr({"render", "--map", s.map.string(), "--poses", s.poses.string(), "--video", s.video.string(),
+                "--out", out.string(), "--layers", "panorama", "--full-sphere"});
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  for (std::size_t i = 0; i < s.frames.size(); ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "frame_%06zu.png", i);
+    const cv::Mat rendered = cv::imread((out / name).string(), cv::IMREAD_COLOR);
+    ASSERT_FALSE(rendered.empty()) << name;
+    const double psnr = GainMatchedPsnr(rendered, s.frames[i]);
+    std::printf("%s frame %zu: PSNR %.1f dB\n", panorama_name.c_str(), i, psnr);
+    EXPECT_GE(psnr, 28.0) << name;
+  }
+}
+
+TEST(CliRender, RerenderReproducesFramesPannellum) {
+  ExpectRerenderReproducesFrames("pannellum-examplepano.jpg");
+}
+TEST(CliRender, RerenderReproducesFramesPuyDeSancy) {
+  ExpectRerenderReproducesFrames("aframe-puydesancy.jpg");
+}
+
+TEST(CliRender, VideoAndPatternOutputsOfEveryView) {
+  TempDir dir;
+  const Sequence s = MakeSequence(dir, "aframe-puydesancy.jpg", 1.0, 3);
+  for (const char* view : {"camera", "above", "orbit"}) {
+    const std::filesystem::path video = dir / (std::string(view) + ".avi");
+    const auto result =
+        RunPtzmr({"render", "--map", s.map.string(), "--poses", s.poses.string(), "--video", s.video.string(),
+                  "--out", video.string(), "--view", view, "--widen", "1.5"});
+    ASSERT_EQ(result.exit_code, 0) << result.err;
+    cv::VideoCapture capture(video.string());
+    int frames = 0;
+    cv::Mat image;
+    while (capture.read(image))
+      ++frames;
+    EXPECT_EQ(frames, 3) << view;
+  }
+  const auto result =
+      RunPtzmr({"render", "--map", s.map.string(), "--poses", s.poses.string(), "--video", s.video.string(),
+                "--out", (dir / "pngs" / "f_%03d.png").string(), "--view", "above"});
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  EXPECT_TRUE(std::filesystem::exists(dir / "pngs" / "f_002.png"));
+}
+
+TEST(CliRender, BadInputIsOneClearLine) {
+  TempDir dir;
+  const Sequence s = MakeSequence(dir, "aframe-puydesancy.jpg", 1.0, 2);
+  // Poses for frames the video lacks: error, and no output.
+  std::vector<FramePoseRow> rows = ReadFramePoses(s.poses);
+  rows.push_back(rows.back());
+  rows.back().frame = 5;
+  WritePoses(dir / "long_poses.csv", rows);
+  const std::filesystem::path out = dir / "never";
+  auto result = RunPtzmr({"render", "--map", s.map.string(), "--poses", (dir / "long_poses.csv").string(),
+                          "--video", s.video.string(), "--out", out.string()});
+  EXPECT_EQ(result.exit_code, 1);
+  EXPECT_NE(result.err.find("frame 5"), std::string::npos) << result.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  // A glTF that does not parse.
+  std::ofstream(dir / "bad.gltf") << "not json";
+  result = RunPtzmr({"render", "--map", s.map.string(), "--poses", s.poses.string(), "--video",
+                     s.video.string(), "--out", out.string(), "--content", (dir / "bad.gltf").string()});
+  EXPECT_EQ(result.exit_code, 1);
+  EXPECT_NE(result.err.find("bad.gltf"), std::string::npos) << result.err;
+  // Unknown view and layer.
+  result = RunPtzmr({"render", "--map", s.map.string(), "--poses", s.poses.string(), "--video",
+                     s.video.string(), "--out", out.string(), "--layers", "panorama,clouds"});
+  EXPECT_EQ(result.exit_code, 1);
+  EXPECT_NE(result.err.find("clouds"), std::string::npos) << result.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  // A window without a display points to the headless mode.
+  unsetenv("DISPLAY");
+  result = RunPtzmr({"render", "--map", s.map.string(), "--poses", s.poses.string(), "--video",
+                     s.video.string(), "--show"});
+  EXPECT_EQ(result.exit_code, 1);
+  EXPECT_NE(result.err.find("headless"), std::string::npos) << result.err;
+  EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1) << result.err;
+}
+
+TEST(CliExportGltf, WritesALoadableGlb) {
+  TempDir dir;
+  const Sequence s = MakeSequence(dir, "aframe-puydesancy.jpg", 1.0, 1);
+  const std::filesystem::path glb = dir / "scene.glb";
+  auto result = RunPtzmr(
+      {"export-gltf", "--map", s.map.string(), "--out", glb.string(), "--max-texture-width", "1024"});
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const GltfContent content = LoadGltf(glb);
+  ASSERT_EQ(content.meshes.size(), 1u);
+  EXPECT_EQ(content.images.at(0).cols, 1024);
+  result = RunPtzmr(
+      {"export-gltf", "--map", (dir / "missing.ptzmap").string(), "--out", (dir / "x.glb").string()});
+  EXPECT_EQ(result.exit_code, 1);
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.glb"));
+}
+
+} // namespace
+} // namespace ptzmr::render
