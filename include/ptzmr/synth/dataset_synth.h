@@ -42,9 +42,9 @@ struct OccluderOptions {
 
 struct BackgroundOptions {
   // The region the grid covers (view edges, not centres), degrees. A pan range of 360° or more wraps.
-  double pan_min_deg = -70.0, pan_max_deg = 70.0;
-  double tilt_min_deg = -30.0, tilt_max_deg = 20.0;
-  double focal_px = 1000.0;
+  double pan_min_deg = -90.0, pan_max_deg = 90.0;
+  double tilt_min_deg = -45.0, tilt_max_deg = 25.0;
+  double focal_px = 900.0;
   int width = 1280, height = 720;
   double overlap = 0.5;           // fraction of a view's field of view shared with its neighbour
   int frames_per_view = 3;
@@ -65,16 +65,15 @@ struct BackgroundOptions {
 //   exact integral of v (piecewise quadratic). The schedule keeps tilt and focal inside their limits; positions are also clamped to them.
 // So one axis has three parameters (latency, max speed, max acceleration); scene.json records them.
 struct CommandedMoveOptions {
-  double duration_s = 8.0;
   double latency_s = 0.08;
   double pan_max_speed_deg_s = 40.0, pan_accel_deg_s2 = 80.0;
   double tilt_max_speed_deg_s = 20.0, tilt_accel_deg_s2 = 40.0;
   double zoom_max_speed_log_s = 0.6, zoom_accel_log_s2 = 1.5;  // d(ln f)/dt at |u| = 1
-  double start_pan_deg = 0.0, start_tilt_deg = -5.0, start_focal_px = 1100.0;
+  double start_pan_deg = 0.0, start_tilt_deg = -8.0, start_focal_px = 850.0;  // px of the live frame
   // The moves stay inside this box (commands are chosen so; the limits also clamp).
-  double pan_min_deg = -45.0, pan_max_deg = 45.0;
-  double tilt_min_deg = -18.0, tilt_max_deg = 8.0;
-  double focal_min_px = 900.0, focal_max_px = 2400.0;
+  double pan_min_deg = -50.0, pan_max_deg = 50.0;
+  double tilt_min_deg = -20.0, tilt_max_deg = 3.0;
+  double focal_min_px = 700.0, focal_max_px = 1650.0;
   double move_min_s = 0.6, move_max_s = 2.0;    // duration of one move
   double pause_min_s = 0.2, pause_max_s = 0.8;  // stopped between moves
 
@@ -82,7 +81,7 @@ struct CommandedMoveOptions {
 };
 
 struct LiveOptions {
-  int width = 1280, height = 720;
+  int width = 960, height = 540;
   double fps = 25.0;
   int frames = 200;                  // commanded: number of frames; trajectory: at most this many (0 = all)
   // Trajectory mode: a CSV frame,pan_deg,tilt_deg,focal_px (like ../shared/data/trajectories/*.csv).
@@ -100,7 +99,7 @@ struct LiveOptions {
 
 struct RealismOptions {
   double exposure_s = 1.0 / 100.0;  // motion blur: sub-frame renders averaged across the exposure
-  int max_subframes = 12;           // sub-frames are chosen so consecutive ones move ≤ ~1 px
+  int max_subframes = 8;            // sub-frames are chosen so consecutive ones move ≤ 1.5 px
   double read_noise = 1.5;          // Gaussian sensor noise, 8-bit levels (σ at black)
   double shot_noise = 0.04;         // signal-dependent part: σ² = read² + shot_noise · level
   double gain_drift = 0.04;         // slow relative brightness drift amplitude in the live sequence
@@ -169,7 +168,9 @@ class CommandedMotion {
   std::vector<CommandRow> commands_;
 };
 
-// A random command schedule (moves and stops) over options.duration_s that stays inside the box.
-std::vector<CommandRow> MakeCommandSchedule(const CommandedMoveOptions& options, std::uint32_t seed);
+// A random command schedule of moves and stops over [0, duration_s] that keeps the pose inside the
+// box: each move is simulated with the law and an axis that would leave the box is reversed or dropped.
+std::vector<CommandRow> MakeCommandSchedule(const CommandedMoveOptions& options, double duration_s,
+                                            std::uint32_t seed);
 
 }  // namespace ptzmr

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "ptzmr/geometry/camera.h"
 
@@ -55,6 +56,16 @@ cv::Mat SampleEquirect(const cv::Mat& panorama, const ViewMaps& maps);
 // not 2:1, bad intrinsics or a non-positive focal length.
 cv::Mat RenderView(const cv::Mat& panorama, const PtzPose& pose, const CameraIntrinsics& intrinsics,
                    const ViewRenderOptions& options = {});
+
+// The average of the views at `poses` (sub-frames evenly spread over an exposure, in time order):
+// motion blur. Pan enters exactly (it shifts panorama columns: col(pan) = col(0) + pan · W / 2π); the
+// sample positions at pan 0 are computed exactly for the first and last sub-frame's (tilt, focal) and
+// interpolated linearly in between, which over one exposure (a fraction of a degree) differs from
+// rendering each sub-frame by far less than a pixel (measured in tests/synth/view_render_test.cc).
+// Two exact map evaluations per frame instead of one per sub-frame: the cost is mostly the lookups.
+// The supersampling factor is chosen (when automatic) for the middle pose.
+cv::Mat RenderExposure(const cv::Mat& panorama, const std::vector<PtzPose>& poses, const CameraIntrinsics& intrinsics,
+                       const ViewRenderOptions& options = {});
 
 // Bilinear lookup of one panorama position (col, row) with the same wrapping, as doubles per
 // channel (up to 4). For tests and single-pixel queries; RenderView does the same per sample.
