@@ -1,0 +1,40 @@
+# Run by CTest (see CMakeLists.txt): install, configure + build + run the consumer. Fails on any error.
+cmake_minimum_required(VERSION 3.25)
+foreach(var PTZMR_BUILD_DIR CONSUMER_SOURCE_DIR WORK_DIR GENERATOR)
+  if(NOT ${var})
+    message(FATAL_ERROR "${var} is not set")
+  endif()
+endforeach()
+if(NOT BUILD_TYPE)
+  set(BUILD_TYPE Release)
+endif()
+
+file(REMOVE_RECURSE ${WORK_DIR})
+set(prefix ${WORK_DIR}/prefix)
+
+function(run step)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "${step} failed (${rc}):\n${out}\n${err}")
+  endif()
+  set(step_output "${out}" PARENT_SCOPE)
+endfunction()
+
+run("cmake --install" ${CMAKE_COMMAND} --install ${PTZMR_BUILD_DIR} --prefix ${prefix})
+foreach(file include/ptzmr/geometry/camera.h bin/ptzmr)
+  if(NOT EXISTS ${prefix}/${file})
+    message(FATAL_ERROR "not installed: ${file}")
+  endif()
+endforeach()
+
+# The consumer sees only the installed prefix (no build tree, no source tree).
+run("configure the consumer" ${CMAKE_COMMAND} -S ${CONSUMER_SOURCE_DIR} -B ${WORK_DIR}/build -G ${GENERATOR}
+    -DCMAKE_BUILD_TYPE=${BUILD_TYPE} -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_FIND_PACKAGE_NO_PACKAGE_REGISTRY=ON)
+run("build the consumer" ${CMAKE_COMMAND} --build ${WORK_DIR}/build)
+run("run the consumer" ${WORK_DIR}/build/ptzmr_consumer)
+if(NOT step_output MATCHES "consumer ok")
+  message(FATAL_ERROR "unexpected consumer output: ${step_output}")
+endif()
+run("installed ptzmr --version" ${prefix}/bin/ptzmr --version)
+message(STATUS "install test passed: ${step_output}")
+file(REMOVE_RECURSE ${WORK_DIR})
