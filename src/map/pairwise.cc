@@ -1,5 +1,6 @@
 #include "ptzmr/map/pairwise.h"
 
+#include "ptzmr/geometry/angles.h"
 #include "ptzmr/util/error.h"
 
 #include <Eigen/Geometry>
@@ -139,17 +140,82 @@ void PairwiseOptions::Check() const {
           "pairwise: bad inlier acceptance parameters");
   Require(min_focal_width_ratio > 0.0 && max_focal_width_ratio > min_focal_width_ratio,
           "pairwise: bad focal range");
+  Require(gate_deg > 0.0 && gate_focal_fraction >= 0.0, "pairwise: bad gate");
   Require(focal_search_threshold_factor >= 1.0, "pairwise: focal_search_threshold_factor must be at least 1");
 }
 
+namespace {
+
+// Putative matches: gated by the readings when given, by the ratio test over all features otherwise.
+std::vector<Match> PutativeMatches(const FeatureSet& a, const FeatureSet& b,
+                                   const CameraIntrinsics& intrinsics, const PairwiseOptions& options,
+                                   const std::optional<PtzPose>& reading_a,
+                                   const std::optional<PtzPose>& reading_b) {
+  if (!reading_a || !reading_b)
+    return MatchDescriptors(a.descriptors, b.descriptors, options.match);
+  const double half_diagonal = 0.5 * std::hypot(intrinsics.width, intrinsics.height);
+  GatedMatchOptions gated;
+  gated.gate_radius_px =
+      reading_a->focal_px * DegToRad(options.gate_deg) + options.gate_focal_fraction * half_diagonal;
+  gated.max_ratio = options.match.max_ratio;
+  gated.max_distance = options.match.max_distance;
+  // Features of b predicted inside a (grown by the gate); the others cannot match.
+  const double r = gated.gate_radius_px;
+  std::vector<int> kept;
+  std::vector<Eigen::Vector2d> predicted;
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    const Projection p =
+        ProjectRayInMount(PixelToRayInMount(b.Pixel(i), *reading_b, intrinsics), *reading_a, intrinsics);
+    if (!p.in_front || p.pixel.x() < -r || p.pixel.y() < -r || p.pixel.x() > intrinsics.width + r ||
+        p.pixel.y() > intrinsics.height + r) {
+      continue;
+    }
+    kept.push_back(static_cast<int>(i));
+    predicted.push_back(p.pixel);
+  }
+  if (kept.size() < 3)
+    return {};
+  cv::Mat train(static_cast<int>(kept.size()), b.descriptors.cols, b.descriptors.type());
+  for (std::size_t k = 0; k < kept.size(); ++k)
+    b.descriptors.row(kept[k]).copyTo(train.row(static_cast<int>(k)));
+  std::vector<Match> matches = MatchGated(a.descriptors, a.Pixels(), train, predicted, gated);
+  for (Match& m : matches)
+    m.train = kept[static_cast<std::size_t>(m.train)];
+  return matches;
+}
+
+PairwiseResult EstimateFromMatches(const FeatureSet& a, const FeatureSet& b,
+                                   const CameraIntrinsics& intrinsics, std::optional<double> focal_a_guess_px,
+                                   std::optional<double> focal_b_guess_px, const PairwiseOptions& options,
+                                   const std::vector<Match>& matches);
+
+} // namespace
+
 PairwiseResult EstimatePairwise(const FeatureSet& a, const FeatureSet& b, const CameraIntrinsics& intrinsics,
                                 std::optional<double> focal_a_guess_px,
-                                std::optional<double> focal_b_guess_px, const PairwiseOptions& options) {
+                                std::optional<double> focal_b_guess_px, const PairwiseOptions& options,
+                                const std::optional<PtzPose>& reading_a,
+                                const std::optional<PtzPose>& reading_b) {
   options.Check();
-  PairwiseResult result;
   if (a.size() < 3 || b.size() < 3)
+    return {};
+  const bool gate = options.gate_with_readings && reading_a && reading_b;
+  PairwiseResult result = EstimateFromMatches(
+      a, b, intrinsics, focal_a_guess_px, focal_b_guess_px, options,
+      PutativeMatches(a, b, intrinsics, options, gate ? reading_a : std::nullopt, reading_b));
+  if (result.success || !gate)
     return result;
-  const std::vector<Match> matches = MatchDescriptors(a.descriptors, b.descriptors, options.match);
+  return EstimateFromMatches(a, b, intrinsics, focal_a_guess_px, focal_b_guess_px, options,
+                             PutativeMatches(a, b, intrinsics, options, std::nullopt, std::nullopt));
+}
+
+namespace {
+
+PairwiseResult EstimateFromMatches(const FeatureSet& a, const FeatureSet& b,
+                                   const CameraIntrinsics& intrinsics, std::optional<double> focal_a_guess_px,
+                                   std::optional<double> focal_b_guess_px, const PairwiseOptions& options,
+                                   const std::vector<Match>& matches) {
+  PairwiseResult result;
   result.num_putative = static_cast<int>(matches.size());
   if (result.num_putative < options.min_inliers)
     return result;
@@ -234,5 +300,7 @@ PairwiseResult EstimatePairwise(const FeatureSet& a, const FeatureSet& b, const 
   result.success = result.num_inliers >= options.min_inliers && result.num_inliers >= needed;
   return result;
 }
+
+} // namespace
 
 } // namespace ptzmr

@@ -71,6 +71,12 @@ std::string NameList(const std::vector<ViewFeatures>& views, const std::vector<i
   return out;
 }
 
+std::optional<PtzPose> Reading(const ViewFeatures& view) {
+  if (!view.pan_deg || !view.tilt_deg || !view.focal_px || !(*view.focal_px > 0.0))
+    return std::nullopt;
+  return PtzPose::FromDegrees(*view.pan_deg, *view.tilt_deg, *view.focal_px);
+}
+
 } // namespace
 
 void ViewPosesOptions::Check() const {
@@ -146,8 +152,8 @@ ViewPosesReport EstimateViewPoses(const std::vector<ViewFeatures>& views, const 
         const auto& vb = views[static_cast<std::size_t>(candidates[k].second)];
         PairwiseOptions pair_options = options.pairwise;
         pair_options.seed = options.pairwise.seed + k;
-        results[k] =
-            EstimatePairwise(va.features, vb.features, intrinsics, va.focal_px, vb.focal_px, pair_options);
+        results[k] = EstimatePairwise(va.features, vb.features, intrinsics, va.focal_px, vb.focal_px,
+                                      pair_options, Reading(va), Reading(vb));
         const std::lock_guard<std::mutex> lock(progress_mutex);
         progress.Advance();
       }

@@ -5,7 +5,7 @@
 #include "ptzmr/map/pairwise.h"
 #include "ptzmr/map/view_graph.h"
 #include "ptzmr/synth/view_render.h"
-#include "testing.h"
+#include "testing/testing.h"
 
 #include <cstdio>
 #include <gtest/gtest.h>

@@ -39,6 +39,14 @@ struct PairwiseOptions {
   // Focal lengths outside [min, max] × image width are degenerate solutions.
   double min_focal_width_ratio = 0.2;
   double max_focal_width_ratio = 20.0;
+  // With full readings (pan, tilt, focal) of both views, matching is gated (features/matching.h
+  // MatchGated): a feature of b is compared only with the features of a near where the readings
+  // predict it, within gate_deg (reading error) · f_a + gate_focal_fraction · half diagonal (focal
+  // reading error). Fewer comparisons and fewer ambiguous matches; if the gated pair fails
+  // verification, the pair is matched again without the gate.
+  bool gate_with_readings = true;
+  double gate_deg = 2.5;
+  double gate_focal_fraction = 0.08;
   std::uint64_t seed = 0;
 
   PairwiseOptions() { match.type = MatcherType::kFlann; }
@@ -59,8 +67,11 @@ struct PairwiseResult {
 // Matches features a against b and estimates their relative rotation. focal_*_guess_px: the
 // camera's readings where it gives them (one stands for both when the other is missing); without
 // any, the zoom sweep above. Never throws on data (bad options do throw).
+// reading_a, reading_b: full pose readings of the views, when the camera gives them (for the gate).
 PairwiseResult EstimatePairwise(const FeatureSet& a, const FeatureSet& b, const CameraIntrinsics& intrinsics,
                                 std::optional<double> focal_a_guess_px,
-                                std::optional<double> focal_b_guess_px, const PairwiseOptions& options);
+                                std::optional<double> focal_b_guess_px, const PairwiseOptions& options,
+                                const std::optional<PtzPose>& reading_a = {},
+                                const std::optional<PtzPose>& reading_b = {});
 
 } // namespace ptzmr
