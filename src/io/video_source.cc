@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <deque>
 #include <mutex>
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -24,6 +25,18 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 constexpr std::size_t kFileModeQueue = 512;
+
+// Silences OpenCV's log while it probes backends (restored on scope exit).
+class QuietOpenCvLog {
+public:
+  QuietOpenCvLog() : previous_(cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT)) {}
+  ~QuietOpenCvLog() { cv::utils::logging::setLogLevel(previous_); }
+  QuietOpenCvLog(const QuietOpenCvLog&) = delete;
+  QuietOpenCvLog& operator=(const QuietOpenCvLog&) = delete;
+
+private:
+  cv::utils::logging::LogLevel previous_;
+};
 
 std::string FormatSeconds(double s) {
   char text[32];
@@ -110,7 +123,17 @@ public:
     const int api = options.backend == VideoSourceOptions::Backend::kGstreamer ? cv::CAP_GSTREAMER
                     : options.backend == VideoSourceOptions::Backend::kFfmpeg  ? cv::CAP_FFMPEG
                                                                                : cv::CAP_ANY;
-    cap_.open(input, api);
+    {
+      // OpenCV logs every backend it tries on a file none can read: one clear error line is ours.
+      const QuietOpenCvLog quiet;
+      if (api == cv::CAP_ANY) {
+        cap_.open(input, cv::CAP_FFMPEG);
+        if (!cap_.isOpened())
+          cap_.open(input, cv::CAP_GSTREAMER);
+      } else {
+        cap_.open(input, api);
+      }
+    }
     Require(cap_.isOpened(), "cannot open video (unreadable or not a video): " + input);
     const double count = cap_.get(cv::CAP_PROP_FRAME_COUNT);
     frame_count_ = count > 0 ? static_cast<long long>(count) : -1;

@@ -1,6 +1,7 @@
 #include "ptzmr/tracking/tracker.h"
 
 #include "ptzmr/geometry/angles.h"
+#include "ptzmr/geometry/rotation.h"
 #include "ptzmr/util/error.h"
 
 #include <algorithm>
@@ -31,6 +32,8 @@ void TrackerOptions::Check() const {
   Require(lost_after_frames >= 0, "tracker: lost-after frames must be >= 0");
   Require(relocalize_max_keyrays >= 10, "tracker: relocalisation needs at least 10 key-rays");
   Require(min_frame_stddev >= 0, "tracker: min frame stddev must be >= 0");
+  Require(max_focal_change_log > 0 && max_axis_change_fov > 0,
+          "tracker: plausibility bounds must be positive");
 }
 
 namespace {
@@ -133,6 +136,24 @@ struct Tracker::Impl {
 
   Eigen::Vector3d Ray(int id) const { return map[static_cast<std::size_t>(id)].ray_in_mount.cast<double>(); }
 
+  // A solve far from the prediction is a wrong consensus, not a fast move: the prediction's error
+  // is a fraction of the field of view, and the focal length changes by a few percent per frame.
+  // Angular residuals in px scale with the focal length, so a degenerate solve with a tiny focal
+  // length would make every match an inlier: bound it to a plausible field of view too.
+  bool Plausible(const PtzPose& pose, const std::optional<PtzPose>& prediction) const {
+    const double width = static_cast<double>(intrinsics.width);
+    if (pose.focal_px < 0.1 * width || pose.focal_px > 200.0 * width)
+      return false;
+    if (!prediction)
+      return true;
+    if (std::abs(std::log(pose.focal_px / prediction->focal_px)) > options.max_focal_change_log)
+      return false;
+    const Eigen::Vector3d a = MountFromCam(pose.pan_rad, pose.tilt_rad).col(2);
+    const Eigen::Vector3d b = MountFromCam(prediction->pan_rad, prediction->tilt_rad).col(2);
+    const double half_fov = std::atan(0.5 * width / prediction->focal_px);
+    return AngleBetween(a, b) <= options.max_axis_change_fov * half_fov;
+  }
+
   // RANSAC + LM on pixels ↔ rays (the member buffers).
   Solve SolvePose(const std::optional<PtzPose>& prediction) const {
     Solve out;
@@ -147,7 +168,8 @@ struct Tracker::Impl {
     out.pose = r.pose;
     out.covariance = r.refine.covariance;
     out.ok = out.inliers >= options.min_inliers &&
-             out.inliers >= options.min_inlier_ratio * static_cast<double>(pixels.size());
+             out.inliers >= options.min_inlier_ratio * static_cast<double>(pixels.size()) &&
+             Plausible(out.pose, prediction);
     return out;
   }
 

@@ -85,12 +85,13 @@ void RunTrack(const TrackCliOptions& o) {
   std::vector<FramePoseRow> rows;
   long long next_index = 0;
   double last_t = 0.0, track_s = 0.0;
-  int tracked = 0;
+  int tracked = 0, sift_frames = 0;
   VideoFrame frame;
   const auto emit = [&](long long index, double t_s, const TrackerFrameResult& r) {
     rows.push_back({index, t_s, r.pose.pan_deg(), r.pose.tilt_deg(), r.pose.focal_px, r.inliers, r.status});
     if (r.status == PoseStatus::kTracked)
       ++tracked;
+    sift_frames += r.sift_frame ? 1 : 0;
     if (o.jsonl)
       PrintJsonLine(index, t_s, r);
   };
@@ -116,13 +117,13 @@ void RunTrack(const TrackCliOptions& o) {
 
   const VideoSourceStats stats = source->stats();
   const double n = static_cast<double>(stats.frames_delivered);
-  std::fprintf(
-      stderr,
-      "ptzmr track: %zu frames, %d tracked (%.1f %%), %lld dropped, %d reconnects; tracking %.1f ms/frame "
-      "(%.0f frames/s), decode %.1f ms/frame; wrote %s\n",
-      rows.size(), tracked, 100.0 * tracked / static_cast<double>(rows.size()), stats.frames_dropped,
-      stats.reconnects, n > 0 ? 1e3 * track_s / n : 0.0, track_s > 0 ? n / track_s : 0.0,
-      n > 0 ? 1e3 * stats.decode_s / n : 0.0, o.out.c_str());
+  std::fprintf(stderr,
+               "ptzmr track: %zu frames, %d tracked (%.1f %%), %d SIFT frames, %lld dropped, %d reconnects; "
+               "tracking %.1f ms/frame "
+               "(%.0f frames/s), decode %.1f ms/frame; wrote %s\n",
+               rows.size(), tracked, 100.0 * tracked / static_cast<double>(rows.size()), sift_frames,
+               stats.frames_dropped, stats.reconnects, n > 0 ? 1e3 * track_s / n : 0.0,
+               track_s > 0 ? n / track_s : 0.0, n > 0 ? 1e3 * stats.decode_s / n : 0.0, o.out.c_str());
   const std::string reason = source->end_reason();
   if (g_interrupted) {
     std::fprintf(stderr, "ptzmr track: interrupted; poses of the frames read were written\n");

@@ -63,6 +63,11 @@ struct TrackerOptions {
   int relocalize_max_keyrays = 30000; // size of the global index (strongest key-rays)
   MatchOptions global_match{MatcherType::kFlann, 0.8, 0.0, false, 4, 64};
 
+  // A solve against a prediction is accepted only near it: |ln(f / f_pred)| at most this, and the
+  // optical axis within this many half fields of view of the predicted one.
+  double max_focal_change_log = 0.3;
+  double max_axis_change_fov = 1.0;
+
   // A frame whose grey-level standard deviation is below this is featureless: `predicted` at once.
   double min_frame_stddev = 2.0;
 

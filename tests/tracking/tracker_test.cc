@@ -1,0 +1,292 @@
+// The tracker end to end on a synthetic sequence with exact truth: the built-in scene, a key-ray map
+// built from views at their exact poses, a commanded move rendered at 640 × 360. Accuracy (aligned
+// errors, CONVENTIONS §6) against the issue's targets; recovery after a fully covered second; frames
+// of another size; bad input through the command line.
+#include "ptzmr/features/sift.h"
+#include "ptzmr/geometry/angles.h"
+#include "ptzmr/io/csv.h"
+#include "ptzmr/map/map_file.h"
+#include "ptzmr/synth/builtin_scene.h"
+#include "ptzmr/synth/dataset_synth.h"
+#include "ptzmr/synth/view_render.h"
+#include "ptzmr/tracking/tracker.h"
+#include "testing/testing.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <gtest/gtest.h>
+#include <opencv2/videoio.hpp>
+
+namespace ptzmr {
+namespace {
+
+constexpr int kWidth = 640, kHeight = 360;
+constexpr double kFps = 25.0;
+
+struct Scene {
+  cv::Mat panorama;
+  CameraIntrinsics camera = CameraIntrinsics::Centered(kWidth, kHeight);
+  KeyRayMap map;
+  std::vector<PtzPose> truth; // live frames
+  std::vector<cv::Mat> frames;
+};
+
+// Built once per test executable: panorama, map from exact view poses, a 60-frame commanded move.
+const Scene& GetScene() {
+  static const Scene scene = [] {
+    Scene s;
+    s.panorama = MakeBuiltinPanorama(2048, 7);
+    std::vector<ViewObservations> views;
+    SiftOptions sift;
+    sift.max_features = 3000;
+    for (double tilt = -30.0; tilt <= 15.0; tilt += 15.0) {
+      for (double pan = -60.0; pan <= 60.0; pan += 24.0) {
+        ViewObservations v;
+        v.pose = PtzPose::FromDegrees(pan, tilt, 500.0);
+        v.intrinsics = s.camera;
+        v.features = DetectSift(RenderView(s.panorama, v.pose, s.camera), sift);
+        views.push_back(std::move(v));
+      }
+    }
+    s.map = KeyRayMap::Build(views, KeyRayBuildOptions{});
+    CommandedMoveOptions law;
+    law.start_pan_deg = -10.0;
+    law.start_tilt_deg = -8.0;
+    law.start_focal_px = 620.0;
+    law.pan_min_deg = -35.0;
+    law.pan_max_deg = 35.0;
+    law.tilt_min_deg = -18.0;
+    law.tilt_max_deg = 2.0;
+    law.focal_min_px = 550.0;
+    law.focal_max_px = 900.0;
+    const CommandedMotion motion(law, MakeCommandSchedule(law, 60 / kFps, 5));
+    for (int i = 0; i < 60; ++i) {
+      const TimedPose p = motion.At(i / kFps);
+      s.truth.push_back(PtzPose::FromDegrees(p.pan_deg, p.tilt_deg, p.focal_px));
+      s.frames.push_back(RenderView(s.panorama, s.truth.back(), s.camera));
+    }
+    return s;
+  }();
+  return scene;
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+double Percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0
+                   : v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
+struct Accuracy {
+  double pan_median = 0, pan_p95 = 0, tilt_median = 0, tilt_p95 = 0, focal_median = 0;
+  double tracked_fraction = 0;
+};
+
+Accuracy Evaluate(const std::vector<TrackerFrameResult>& results, const std::vector<PtzPose>& truth) {
+  std::vector<double> dpan, dtilt, dfocal;
+  int tracked = 0;
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    if (results[i].status != PoseStatus::kTracked)
+      continue;
+    ++tracked;
+    dpan.push_back(WrapDeg(results[i].pose.pan_deg() - truth[i].pan_deg()));
+    dtilt.push_back(std::abs(results[i].pose.tilt_deg() - truth[i].tilt_deg()));
+    dfocal.push_back(std::abs(results[i].pose.focal_px - truth[i].focal_px) / truth[i].focal_px);
+  }
+  const double offset = Median(dpan); // the aligned errors of CONVENTIONS §6
+  for (double& d : dpan)
+    d = std::abs(d - offset);
+  Accuracy a;
+  a.pan_median = Median(dpan);
+  a.pan_p95 = Percentile(dpan, 0.95);
+  a.tilt_median = Median(dtilt);
+  a.tilt_p95 = Percentile(dtilt, 0.95);
+  a.focal_median = Median(dfocal);
+  a.tracked_fraction = static_cast<double>(tracked) / static_cast<double>(results.size());
+  std::printf(
+      "aligned errors (offset %.5f deg): pan median %.5f p95 %.5f deg, tilt median %.5f p95 %.5f deg, "
+      "focal median %.4f %%, tracked %.1f %%\n",
+      offset, a.pan_median, a.pan_p95, a.tilt_median, a.tilt_p95, 100 * a.focal_median,
+      100 * a.tracked_fraction);
+  return a;
+}
+
+void ExpectIssueTargets(const Accuracy& a) {
+  EXPECT_LE(a.pan_median, 0.01);
+  EXPECT_LE(a.tilt_median, 0.01);
+  EXPECT_LE(a.pan_p95, 0.03);
+  EXPECT_LE(a.tilt_p95, 0.03);
+  EXPECT_LE(a.focal_median, 0.001);
+  EXPECT_GE(a.tracked_fraction, 0.995);
+}
+
+TEST(Tracker, MeetsTheAccuracyTargetsWithKltBetweenSiftFrames) {
+  const Scene& s = GetScene();
+  Tracker tracker(s.map, s.camera, TrackerOptions{});
+  std::vector<TrackerFrameResult> results;
+  int sift_frames = 0;
+  for (std::size_t i = 0; i < s.frames.size(); ++i) {
+    results.push_back(tracker.Track(s.frames[i], static_cast<double>(i) / kFps));
+    sift_frames += results.back().sift_frame ? 1 : 0;
+  }
+  EXPECT_LT(sift_frames, static_cast<int>(s.frames.size()) / 2); // the fast path is taken
+  ExpectIssueTargets(Evaluate(results, s.truth));
+}
+
+TEST(Tracker, PerFrameSiftMeetsTheTargetsToo) {
+  const Scene& s = GetScene();
+  TrackerOptions options;
+  options.use_klt = false;
+  Tracker tracker(s.map, s.camera, options);
+  std::vector<TrackerFrameResult> results;
+  for (std::size_t i = 0; i < s.frames.size(); ++i) {
+    results.push_back(tracker.Track(s.frames[i], static_cast<double>(i) / kFps));
+    EXPECT_TRUE(results.back().sift_frame);
+  }
+  ExpectIssueTargets(Evaluate(results, s.truth));
+}
+
+TEST(Tracker, BlackSecondGivesPredictedThenRecoversWithinFiveFrames) {
+  const Scene& s = GetScene();
+  Tracker tracker(s.map, s.camera, TrackerOptions{});
+  const cv::Mat black = cv::Mat::zeros(kHeight, kWidth, CV_8UC3);
+  const int cover_from = 15, cover_to = 15 + static_cast<int>(kFps); // one second fully covered
+  int first_tracked_after = -1;
+  for (int i = 0; i < static_cast<int>(s.frames.size()); ++i) {
+    const bool covered = i >= cover_from && i < cover_to;
+    const TrackerFrameResult r =
+        tracker.Track(covered ? black : s.frames[static_cast<std::size_t>(i)], i / kFps);
+    if (covered) {
+      EXPECT_NE(r.status, PoseStatus::kTracked) << i;
+      EXPECT_TRUE(std::isfinite(r.pose.pan_rad) && r.pose.focal_px > 0) << i;
+    } else if (i >= cover_to && r.status == PoseStatus::kTracked && first_tracked_after < 0) {
+      first_tracked_after = i;
+      EXPECT_LT(std::abs(WrapDeg(r.pose.pan_deg() - s.truth[static_cast<std::size_t>(i)].pan_deg())), 0.05);
+    }
+  }
+  ASSERT_GE(first_tracked_after, cover_to);
+  EXPECT_LT(first_tracked_after - cover_to, 5);
+}
+
+TEST(Tracker, EmptyAndFeaturelessFramesNeverThrow) {
+  const Scene& s = GetScene();
+  Tracker tracker(s.map, s.camera, TrackerOptions{});
+  EXPECT_EQ(tracker.Track(cv::Mat(), 0.0).status, PoseStatus::kLost); // no pose yet
+  EXPECT_EQ(tracker.Track(s.frames[0], 0.04).status, PoseStatus::kTracked);
+  EXPECT_EQ(tracker.Track(cv::Mat(kHeight, kWidth, CV_8UC3, cv::Scalar(128, 128, 128)), 0.08).status,
+            PoseStatus::kPredicted);
+  EXPECT_EQ(tracker.Track(cv::Mat(kHeight, kWidth, CV_16UC1), 0.12).status, PoseStatus::kPredicted);
+  EXPECT_EQ(tracker.Track(s.frames[4], 0.16).status, PoseStatus::kTracked);
+}
+
+TEST(Tracker, FramesOfTwiceTheMapSizeGivePosesInTheirOwnPixels) {
+  const Scene& s = GetScene();
+  const CameraIntrinsics big = CameraIntrinsics::Centered(2 * kWidth, 2 * kHeight);
+  Tracker tracker(s.map, s.camera, TrackerOptions{});
+  for (int i = 0; i < 3; ++i) {
+    PtzPose truth = s.truth[static_cast<std::size_t>(10 * i)];
+    truth.focal_px *= 2.0;
+    const TrackerFrameResult r = tracker.Track(RenderView(s.panorama, truth, big), i / kFps);
+    ASSERT_EQ(r.status, PoseStatus::kTracked) << i;
+    EXPECT_NEAR(r.pose.focal_px / truth.focal_px, 1.0, 0.002);
+    EXPECT_NEAR(WrapDeg(r.pose.pan_deg() - truth.pan_deg()), 0.0, 0.02);
+    EXPECT_NEAR(r.pose.tilt_deg(), truth.tilt_deg(), 0.02);
+  }
+}
+
+// --- Through the command line -----------------------------------------------------------------------
+struct CliFiles {
+  ptzmr::testing::TempDir dir;
+  std::filesystem::path map, video, frames;
+};
+
+void WriteCliFiles(CliFiles* f, int num_frames) {
+  const Scene& s = GetScene();
+  PtzMap map;
+  map.camera = s.camera;
+  map.keyrays = s.map;
+  f->map = f->dir / "map.db";
+  SaveMap(f->map, map);
+  f->video = f->dir / "video.avi";
+  cv::VideoWriter writer(f->video.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), kFps,
+                         {kWidth, kHeight});
+  ASSERT_TRUE(writer.isOpened());
+  std::vector<FrameTimeRow> times;
+  for (int i = 0; i < num_frames; ++i) {
+    writer.write(s.frames[static_cast<std::size_t>(i)]);
+    times.push_back({i, 10.0 + i / kFps});
+  }
+  writer.release();
+  f->frames = f->dir / "frames.csv";
+  WriteFrameTimes(f->frames, times);
+}
+
+TEST(TrackCli, EveryFrameGetsOneRowInOrderAndJsonLines) {
+  CliFiles f;
+  WriteCliFiles(&f, 20);
+  const auto out = f.dir / "poses.csv";
+  const auto r =
+      ptzmr::testing::RunPtzmr({"-q", "track", "--map", f.map.string(), "--video", f.video.string(),
+                                "--frames", f.frames.string(), "--out", out.string(), "--jsonl"},
+                               120.0);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::vector<FramePoseRow> rows = ReadFramePoses(out);
+  ASSERT_EQ(rows.size(), 20u);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].frame, static_cast<long long>(i));
+    EXPECT_DOUBLE_EQ(rows[i].t_s, 10.0 + static_cast<double>(i) / kFps);
+    EXPECT_EQ(rows[i].status, PoseStatus::kTracked) << i;
+  }
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 20);
+  EXPECT_NE(r.out.find("\"status\":\"tracked\""), std::string::npos);
+}
+
+TEST(TrackCli, BadInputGivesOneLineAndNoOutput) {
+  CliFiles f;
+  WriteCliFiles(&f, 10);
+  const auto out = f.dir / "poses.csv";
+  std::ofstream(f.dir / "junk.db") << "this is not a map";
+  std::ofstream(f.dir / "junk.avi") << std::string(4096, 'x');
+  const std::vector<std::vector<std::string>> cases = {
+      {"--map", (f.dir / "missing.db").string(), "--video", f.video.string()},
+      {"--map", (f.dir / "junk.db").string(), "--video", f.video.string()},
+      {"--map", f.map.string(), "--video", (f.dir / "junk.avi").string()},
+      {"--map", f.map.string(), "--video", (f.dir / "missing.avi").string()},
+  };
+  for (auto args : cases) {
+    args.insert(args.begin(), {"-q", "track"});
+    args.insert(args.end(), {"--out", out.string()});
+    const auto r = ptzmr::testing::RunPtzmr(args, 60.0);
+    EXPECT_EQ(r.exit_code, 1) << args[3] << " " << args[5];
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find("ptzmr track: error:"), std::string::npos) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(out));
+  }
+}
+
+TEST(TrackCli, TruncatedVideoWritesTheFramesReadAndFails) {
+  CliFiles f;
+  WriteCliFiles(&f, 30);
+  std::filesystem::resize_file(f.video, std::filesystem::file_size(f.video) / 2);
+  const auto out = f.dir / "poses.csv";
+  const auto r =
+      ptzmr::testing::RunPtzmr({"-q", "track", "--map", f.map.string(), "--video", f.video.string(),
+                                "--frames", f.frames.string(), "--out", out.string()},
+                               120.0);
+  if (r.exit_code == 1) { // refused at open (the index is gone): a clean error, no output
+    EXPECT_FALSE(std::filesystem::exists(out));
+    return;
+  }
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
+  const std::vector<FramePoseRow> rows = ReadFramePoses(out);
+  EXPECT_GT(rows.size(), 0u);
+  EXPECT_LT(rows.size(), 30u);
+}
+
+} // namespace
+} // namespace ptzmr
