@@ -11,6 +11,8 @@
 #include <filesystem>
 #include <fstream>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <unistd.h>
 
@@ -86,8 +88,13 @@ int main(int argc, char** argv) {
   PtzMap ptz_map;
   ptz_map.camera = intr;
   ptz_map.keyrays = map;
-  ptz_map.panorama.create(2048, 4096, CV_8UC4);
-  cv::randu(ptz_map.panorama, 0, 64); // noise: a worst case for PNG
+  // A real 4096 x 2048 panorama (noise would be a PNG worst case no map has).
+  const cv::Mat photo = cv::imread(PTZMR_DEFAULT_SHARED_DATA "/panoramas/pannellum-examplepano.jpg");
+  if (photo.empty()) {
+    std::fprintf(stderr, "ptzmr_keyray_bench: cannot read the shared panorama\n");
+    return 1;
+  }
+  cv::cvtColor(photo, ptz_map.panorama, cv::COLOR_BGR2BGRA);
   const auto t3 = Clock::now();
   SaveMap(dir / "bench.ptzmap", ptz_map);
   const auto t4 = Clock::now();
@@ -97,8 +104,13 @@ int main(int argc, char** argv) {
   tracker.panorama = false;
   const PtzMap loaded_tracker = LoadMap(dir / "bench.ptzmap", tracker);
   const auto t6 = Clock::now();
+  tracker.verify = false;
+  const PtzMap loaded_unverified = LoadMap(dir / "bench.ptzmap", tracker);
+  const auto t6b = Clock::now();
+  const auto t6c = Clock::now();
   std::ifstream in(dir / "bench.ptzmap", std::ios::binary);
-  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), {});
+  std::vector<char> bytes(std::filesystem::file_size(dir / "bench.ptzmap"));
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   const auto t7 = Clock::now();
   const auto file_mb = static_cast<double>(bytes.size()) / 1e6;
   std::filesystem::remove_all(dir);
@@ -116,15 +128,17 @@ int main(int argc, char** argv) {
               static_cast<double>(found_index) / num_poses, static_cast<double>(found_brute) / num_poses,
               found_index == found_brute ? "equal" : "DIFFER");
   std::printf("%-44s %12.3f s  %12.3f s  %9.1fx\n", "LoadMap (with 4096x2048 panorama) vs read",
-              Seconds(t4, t5), Seconds(t6, t7), Seconds(t4, t5) / Seconds(t6, t7));
+              Seconds(t4, t5), Seconds(t6c, t7), Seconds(t4, t5) / Seconds(t6c, t7));
   std::printf("%-44s %12.3f s  %12.3f s  %9.1fx\n", "LoadMap (no panorama, tracker) vs read", Seconds(t5, t6),
-              Seconds(t6, t7), Seconds(t5, t6) / Seconds(t6, t7));
+              Seconds(t6c, t7), Seconds(t5, t6) / Seconds(t6c, t7));
+  std::printf("%-44s %12.3f s  %12.3f s  %9.1fx\n", "LoadMap (no panorama, no verification) vs read",
+              Seconds(t6, t6b), Seconds(t6c, t7), Seconds(t6, t6b) / Seconds(t6c, t7));
   std::printf("%-44s %12.3f s  %14s %10s\n", "SaveMap", Seconds(t3, t4), "", "");
   std::printf("%-44s %12.1f MB %14s %10s\n", "map file size", file_mb, "", "");
   std::printf("%-44s %12.1f B  %12.1f B  %9.2fx\n", "memory per key-ray vs float descriptors",
               bytes_per_keyray, float_bytes_per_keyray, float_bytes_per_keyray / bytes_per_keyray);
   return (found_index == found_brute && loaded.keyrays.size() == map.size() &&
-          loaded_tracker.keyrays.size() == map.size())
+          loaded_tracker.keyrays.size() == map.size() && loaded_unverified.keyrays.size() == map.size())
              ? 0
              : 1;
 }
