@@ -68,6 +68,11 @@ struct DocumentedCommand {
   std::vector<std::string> words; // e.g. {"motion", "fit"}
   std::vector<std::string> options;
 };
+// Short test names in CTest ("... # GetParam() = motion fit").
+void PrintTo(const DocumentedCommand& c, std::ostream* os) {
+  for (std::size_t i = 0; i < c.words.size(); ++i)
+    *os << (i ? " " : "") << c.words[i];
+}
 class DocumentedOptions : public ::testing::TestWithParam<DocumentedCommand> {};
 
 TEST_P(DocumentedOptions, HelpMentionsThem) {
