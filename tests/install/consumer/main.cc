@@ -1,9 +1,9 @@
 // Uses the installed camera model: the principal point at pan 90° looks along +X (CONVENTIONS §1).
-#include <cmath>
-#include <cstdio>
-
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/geometry/camera.h"
+
+#include <cmath>
+#include <cstdio>
 
 int main() {
   const ptzmr::CameraIntrinsics intrinsics = ptzmr::CameraIntrinsics::Centered(640, 360);
