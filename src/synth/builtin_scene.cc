@@ -1,6 +1,11 @@
 // The built-in scene (see builtin_scene.h): a per-pixel ray caster over the panorama's rays.
 #include "ptzmr/synth/builtin_scene.h"
 
+#include "ptzmr/geometry/angles.h"
+#include "ptzmr/geometry/camera.h"
+#include "ptzmr/geometry/equirect.h"
+#include "ptzmr/util/error.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -8,15 +13,10 @@
 #include <random>
 #include <vector>
 
-#include "ptzmr/geometry/angles.h"
-#include "ptzmr/geometry/camera.h"
-#include "ptzmr/geometry/equirect.h"
-#include "ptzmr/util/error.h"
-
 namespace ptzmr {
 namespace {
 
-using Color = cv::Vec3d;  // BGR in [0, 1]
+using Color = cv::Vec3d; // BGR in [0, 1]
 
 constexpr double kCameraHeightM = 6.0;
 
@@ -24,7 +24,9 @@ double Smoothstep(double e0, double e1, double x) {
   const double t = std::clamp((x - e0) / (e1 - e0), 0.0, 1.0);
   return t * t * (3.0 - 2.0 * t);
 }
-Color Mix(const Color& a, const Color& b, double t) { return a * (1.0 - t) + b * t; }
+Color Mix(const Color& a, const Color& b, double t) {
+  return a * (1.0 - t) + b * t;
+}
 
 // Integer hash (a variant of the "lowbias32" mixer) -> [0, 1).
 std::uint32_t Hash(std::uint32_t x) {
@@ -66,7 +68,8 @@ double Fbm2(double x, double y, double wavelength, int octaves, double footprint
   double sum = 0.0, norm = 0.0, amp = 1.0, lambda = wavelength;
   for (int o = 0; o < octaves; ++o) {
     const double keep = Smoothstep(1.5, 4.0, lambda / std::max(footprint, 1e-12));
-    const double n = keep > 0.0 ? ValueNoise(x / lambda, y / lambda, seed + 7919U * static_cast<std::uint32_t>(o)) : 0.5;
+    const double n =
+        keep > 0.0 ? ValueNoise(x / lambda, y / lambda, seed + 7919U * static_cast<std::uint32_t>(o)) : 0.5;
     sum += amp * (keep * n + (1.0 - keep) * 0.5);
     norm += amp;
     amp *= gain;
@@ -82,9 +85,9 @@ double Box(double x, double lo, double hi, double footprint) {
 }
 
 struct Building {
-  Eigen::Vector3d centre;  // facade centre at camera height (y = 0)
-  Eigen::Vector3d normal;  // horizontal, pointing away from the camera
-  Eigen::Vector3d along;   // horizontal, along the facade
+  Eigen::Vector3d centre; // facade centre at camera height (y = 0)
+  Eigen::Vector3d normal; // horizontal, pointing away from the camera
+  Eigen::Vector3d along;  // horizontal, along the facade
   double plane_offset = 0.0, half_width = 0.0, height = 0.0, gable = 0.0;
   double floor_m = 3.0, window_pitch_m = 3.0;
   Color wall, window, roof;
@@ -112,7 +115,8 @@ std::vector<Building> MakeBuildings(std::uint32_t seed) {
     b.window_pitch_m = 2.2 + 1.8 * uni(rng);
     const double tone = uni(rng);
     b.wall = Mix(Color(0.55, 0.68, 0.78), Color(0.30, 0.38, 0.62), tone) * (0.7 + 0.4 * uni(rng));
-    if (uni(rng) < 0.3) b.wall = Color(0.75, 0.74, 0.72) * (0.7 + 0.3 * uni(rng));
+    if (uni(rng) < 0.3)
+      b.wall = Color(0.75, 0.74, 0.72) * (0.7 + 0.3 * uni(rng));
     b.window = Color(0.35 + 0.2 * uni(rng), 0.25 + 0.1 * uni(rng), 0.18);
     b.roof = Color(0.20, 0.22, 0.45) * (0.6 + 0.6 * uni(rng));
     b.seed = seed * 31U + static_cast<std::uint32_t>(i);
@@ -122,8 +126,9 @@ std::vector<Building> MakeBuildings(std::uint32_t seed) {
 }
 
 class Scene {
- public:
-  Scene(std::uint32_t seed, double pixel_rad) : seed_(seed), pixel_rad_(pixel_rad), buildings_(MakeBuildings(seed)) {}
+public:
+  Scene(std::uint32_t seed, double pixel_rad)
+      : seed_(seed), pixel_rad_(pixel_rad), buildings_(MakeBuildings(seed)) {}
 
   // hill_rad: HillTilt(pan_rad), computed once per panorama column by the caller.
   Color Shade(const Eigen::Vector3d& d, double pan_rad, double tilt_rad, double hill) const {
@@ -132,35 +137,43 @@ class Scene {
     // Buildings: nearest facade hit.
     for (const Building& b : buildings_) {
       const double nd = b.normal.dot(d);
-      if (nd < 1e-6) continue;
+      if (nd < 1e-6)
+        continue;
       const double t = b.plane_offset / nd;
-      if (t >= t_hit) continue;
+      if (t >= t_hit)
+        continue;
       const Eigen::Vector3d p = t * d;
       const double u = b.along.dot(p - b.centre);
-      if (std::abs(u) > b.half_width) continue;
-      const double v = kCameraHeightM - p.y();  // height above ground
+      if (std::abs(u) > b.half_width)
+        continue;
+      const double v = kCameraHeightM - p.y(); // height above ground
       const double top = b.height + b.gable * (1.0 - std::abs(u) / b.half_width);
-      if (v < 0.0 || v > top) continue;
+      if (v < 0.0 || v > top)
+        continue;
       t_hit = t;
       color = ShadeFacade(b, u, v, t * pixel_rad_ / std::max(nd, 0.2));
     }
-    if (t_hit < 1e17) return Haze(color, t_hit);
-    if (tilt_rad < 0.0) return ShadeGround(d, tilt_rad);
-    if (tilt_rad < hill) return ShadeHills(pan_rad, tilt_rad, hill);
+    if (t_hit < 1e17)
+      return Haze(color, t_hit);
+    if (tilt_rad < 0.0)
+      return ShadeGround(d, tilt_rad);
+    if (tilt_rad < hill)
+      return ShadeHills(pan_rad, tilt_rad, hill);
     return ShadeSky(d, tilt_rad);
   }
 
   // Skyline of the hill ring: periodic in pan (noise lattice of 64 cells around the circle).
   double HillTilt(double pan_rad) const;
 
- private:
+private:
   Color Haze(const Color& c, double distance_m) const {
     return Mix(c, Color(0.86, 0.80, 0.74), 1.0 - std::exp(-distance_m / 1800.0));
   }
 
   Color ShadeFacade(const Building& b, double u, double v, double fp) const {
     Color c = b.wall * (0.85 + 0.3 * Fbm2(u, v, 2.0, 5, fp, b.seed));
-    if (v > b.height) return b.roof * (0.8 + 0.4 * Fbm2(u, v, 1.0, 4, fp, b.seed + 5));
+    if (v > b.height)
+      return b.roof * (0.8 + 0.4 * Fbm2(u, v, 1.0, 4, fp, b.seed + 5));
     // Floors and window columns; a door in the middle of the ground floor.
     const double floor_index = std::floor(v / b.floor_m);
     const double fv = v - floor_index * b.floor_m;
@@ -170,21 +183,25 @@ class Scene {
     c = Mix(c, b.wall * 0.6, cornice);
     if (floor_index >= 1.0 && v < b.height - 0.8) {
       const double w = Box(fu, 0.35 * b.window_pitch_m, 0.8 * b.window_pitch_m, fp) * Box(fv, 0.8, 2.3, fp);
-      const double lit = Hash01(static_cast<std::int64_t>(col_index), static_cast<std::int64_t>(floor_index), b.seed + 3U);
+      const double lit =
+          Hash01(static_cast<std::int64_t>(col_index), static_cast<std::int64_t>(floor_index), b.seed + 3U);
       Color glass = b.window * (0.5 + 0.9 * lit);
-      if (lit > 0.85) glass = Color(0.45, 0.75, 0.9);
+      if (lit > 0.85)
+        glass = Color(0.45, 0.75, 0.9);
       // A frame and a mullion make corners at the finest scale.
       const double mullion = Box(fu, 0.56 * b.window_pitch_m, 0.59 * b.window_pitch_m, fp);
       glass = Mix(glass, Color(0.9, 0.9, 0.9), mullion);
       // Curtains drawn to a random height.
-      const double curtain = Hash01(static_cast<std::int64_t>(col_index), static_cast<std::int64_t>(floor_index), b.seed + 4U);
-      glass = Mix(glass, Color(0.55, 0.70, 0.80) * (0.6 + 0.5 * lit), Box(fv, 2.3 - 1.5 * curtain * curtain, 2.3, fp));
+      const double curtain =
+          Hash01(static_cast<std::int64_t>(col_index), static_cast<std::int64_t>(floor_index), b.seed + 4U);
+      glass = Mix(glass, Color(0.55, 0.70, 0.80) * (0.6 + 0.5 * lit),
+                  Box(fv, 2.3 - 1.5 * curtain * curtain, 2.3, fp));
       c = Mix(c, glass, w);
     } else if (floor_index == 0.0) {
       const double door = Box(u, -1.0, 1.0, fp) * Box(v, 0.0, 2.4, fp);
       c = Mix(c, Color(0.12, 0.18, 0.30), door);
-      const double shop = Box(fu, 0.2 * b.window_pitch_m, 0.9 * b.window_pitch_m, fp) * Box(fv, 0.7, 2.2, fp) *
-                          (1.0 - Box(u, -1.6, 1.6, fp));
+      const double shop = Box(fu, 0.2 * b.window_pitch_m, 0.9 * b.window_pitch_m, fp) *
+                          Box(fv, 0.7, 2.2, fp) * (1.0 - Box(u, -1.6, 1.6, fp));
       c = Mix(c, Color(0.30, 0.32, 0.28), shop);
     }
     return c;
@@ -200,14 +217,14 @@ class Scene {
     const double rock = Smoothstep(0.45, 0.65, n1 + 0.3 * (tilt_rad / std::max(hill_rad, 1e-3)));
     Color forest = Mix(Color(0.18, 0.32, 0.22), Color(0.12, 0.22, 0.16), n2);
     Color stone = Mix(Color(0.50, 0.55, 0.58), Color(0.62, 0.66, 0.70), strata) * (0.8 + 0.4 * n2);
-    return Mix(Mix(forest, stone, rock), Color(0.80, 0.72, 0.64), 0.35);  // distant: hazy
+    return Mix(Mix(forest, stone, rock), Color(0.80, 0.72, 0.64), 0.35); // distant: hazy
   }
 
   Color ShadeSky(const Eigen::Vector3d& d, double tilt_rad) const {
     const double up = std::sin(tilt_rad);
     Color sky = Mix(Color(0.92, 0.84, 0.76), Color(0.78, 0.50, 0.22), std::pow(up, 0.6));
     if (up > 0.02) {
-      const double t = 1500.0 / up;  // cloud layer 1.5 km up
+      const double t = 1500.0 / up; // cloud layer 1.5 km up
       const double fp = t * pixel_rad_ / up;
       const double n = Fbm2(t * d.x(), t * d.z(), 2500.0, 6, fp, seed_ + 301U);
       const double cover = Smoothstep(0.48, 0.72, n) * Smoothstep(0.02, 0.12, up);
@@ -236,12 +253,14 @@ class Scene {
     for (int j = -1; j <= 1; ++j) {
       for (int i = -1; i <= 1; ++i) {
         const auto ix = static_cast<std::int64_t>(cx) + i, iz = static_cast<std::int64_t>(cz) + j;
-        if (Hash01(ix, iz, seed_ + 11U) > 0.45) continue;
+        if (Hash01(ix, iz, seed_ + 11U) > 0.45)
+          continue;
         const double bx = (static_cast<double>(ix) + Hash01(ix, iz, seed_ + 12U)) * cell;
         const double bz = (static_cast<double>(iz) + Hash01(ix, iz, seed_ + 13U)) * cell;
         const double r = 0.3 + 1.2 * Hash01(ix, iz, seed_ + 14U);
         const double q = std::hypot(gx - bx, gz - bz) / (r * wobble);
-        const double shadow = Box(std::hypot(gx - bx - 0.4 * r, gz - bz - 0.3 * r) / (r * wobble), -1.0, 1.0, fp / r);
+        const double shadow =
+            Box(std::hypot(gx - bx - 0.4 * r, gz - bz - 0.3 * r) / (r * wobble), -1.0, 1.0, fp / r);
         c = Mix(c, c * 0.55, shadow * 0.8);
         if (q < 1.0 + fp / r) {
           const double lum = 0.55 + 0.35 * (1.0 - q) + 0.2 * Fbm2(gx, gz, 0.5, 4, fp, seed_ + 404U);
@@ -256,7 +275,8 @@ class Scene {
       const double across = gx * std::cos(angle) + gz * std::sin(angle) - offset;
       const double along = -gx * std::sin(angle) + gz * std::cos(angle);
       const double road = Box(across, -3.5, 3.5, fp);
-      if (road <= 0.0) continue;
+      if (road <= 0.0)
+        continue;
       Color asphalt = Color(0.26, 0.26, 0.27) * (0.85 + 0.3 * Fbm2(gx, gz, 0.8, 5, fp, seed_ + 405U));
       const double dash = Box(across, -0.08, 0.08, fp) * Box(std::fmod(std::abs(along), 9.0), 0.0, 3.0, fp);
       const double edge = Box(std::abs(across), 3.0, 3.15, fp);
@@ -299,7 +319,7 @@ double Scene::HillTilt(double pan_rad) const {
   return DegToRad(1.0 + 11.0 * std::pow(h / norm, 1.6));
 }
 
-}  // namespace
+} // namespace
 
 cv::Mat MakeBuiltinPanorama(int width, std::uint32_t seed) {
   Require(width >= 256 && width % 2 == 0, "the built-in panorama width must be even and at least 256");
@@ -307,7 +327,8 @@ cv::Mat MakeBuiltinPanorama(int width, std::uint32_t seed) {
   const EquirectMapping mapping(width, height);
   const Scene scene(seed, 1.0 / mapping.PixelsPerRadian());
   std::vector<double> hill_rad(static_cast<std::size_t>(width));
-  for (int c = 0; c < width; ++c) hill_rad[static_cast<std::size_t>(c)] = scene.HillTilt(mapping.AnglesFromPixel({c, 0}).pan_rad);
+  for (int c = 0; c < width; ++c)
+    hill_rad[static_cast<std::size_t>(c)] = scene.HillTilt(mapping.AnglesFromPixel({c, 0}).pan_rad);
   cv::Mat out(height, width, CV_8UC3);
   cv::parallel_for_(cv::Range(0, height), [&](const cv::Range& rows) {
     for (int r = rows.start; r < rows.end; ++r) {
@@ -316,11 +337,12 @@ cv::Mat MakeBuiltinPanorama(int width, std::uint32_t seed) {
         const RayAngles angles = mapping.AnglesFromPixel({c, r});
         const Color color = scene.Shade(DirectionFromRayAngles(angles), angles.pan_rad, angles.tilt_rad,
                                         hill_rad[static_cast<std::size_t>(c)]);
-        for (int k = 0; k < 3; ++k) dst[c][k] = cv::saturate_cast<uchar>(255.0 * color[k]);
+        for (int k = 0; k < 3; ++k)
+          dst[c][k] = cv::saturate_cast<uchar>(255.0 * color[k]);
       }
     }
   });
   return out;
 }
 
-}  // namespace ptzmr
+} // namespace ptzmr

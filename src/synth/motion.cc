@@ -1,11 +1,11 @@
 // Live camera motion: trajectory interpolation and the commanded-move law (see dataset_synth.h).
-#include <algorithm>
-#include <cmath>
-#include <random>
-
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/synth/dataset_synth.h"
 #include "ptzmr/util/error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
 
 namespace ptzmr {
 namespace {
@@ -15,8 +15,10 @@ namespace {
 // reproduces linear motion exactly.
 double HermiteAt(const std::vector<double>& t, const std::vector<double>& p, double x) {
   const std::size_t n = t.size();
-  if (x <= t.front()) return p.front();
-  if (x >= t.back()) return p.back();
+  if (x <= t.front())
+    return p.front();
+  if (x >= t.back())
+    return p.back();
   const std::size_t i = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), x) - t.begin()) - 1;
   const auto tangent = [&](std::size_t k) {
     const std::size_t lo = k == 0 ? 0 : k - 1, hi = std::min(k + 1, n - 1);
@@ -35,7 +37,8 @@ struct Axis {
 
   // Advances by dt with target velocity `target` and acceleration `accel` (exact integral).
   void Advance(double target, double accel, double dt) {
-    if (dt <= 0.0) return;
+    if (dt <= 0.0)
+      return;
     const double dv = target - v;
     const double ramp_s = std::abs(dv) / accel;
     const double a = dv >= 0.0 ? accel : -accel;
@@ -55,7 +58,7 @@ struct Axis {
   }
 };
 
-}  // namespace
+} // namespace
 
 TrajectoryInterpolator::TrajectoryInterpolator(const std::vector<TrajectoryRow>& rows, double fps,
                                                double focal_scale) {
@@ -68,7 +71,8 @@ TrajectoryInterpolator::TrajectoryInterpolator(const std::vector<TrajectoryRow>&
     Require(std::isfinite(r.pan_deg) && std::isfinite(r.tilt_deg) && std::abs(r.tilt_deg) < 90.0 &&
                 std::isfinite(r.focal_px) && r.focal_px > 0.0,
             "trajectory row for frame " + std::to_string(r.frame) + " is out of range");
-    if (i > 0) unwrapped += WrapDeg(r.pan_deg - rows[i - 1].pan_deg);
+    if (i > 0)
+      unwrapped += WrapDeg(r.pan_deg - rows[i - 1].pan_deg);
     t_s_.push_back(static_cast<double>(r.frame - rows.front().frame) / fps);
     pan_deg_.push_back(unwrapped);
     tilt_deg_.push_back(r.tilt_deg);
@@ -85,7 +89,9 @@ TimedPose TrajectoryInterpolator::At(double t_s) const {
   return p;
 }
 
-double TrajectoryInterpolator::duration_s() const { return t_s_.back(); }
+double TrajectoryInterpolator::duration_s() const {
+  return t_s_.back();
+}
 
 CommandedMotion::CommandedMotion(const CommandedMoveOptions& options, std::vector<CommandRow> commands)
     : options_(options), commands_(std::move(commands)) {
@@ -103,10 +109,11 @@ TimedPose CommandedMotion::At(double t_s) const {
   Axis pan{o.start_pan_deg, 0.0}, tilt{o.start_tilt_deg, 0.0}, zoom{std::log(o.start_focal_px), 0.0};
   const double log_min = std::log(o.focal_min_px), log_max = std::log(o.focal_max_px);
   double now = 0.0;
-  CommandRow active;  // all zero: stopped
+  CommandRow active; // all zero: stopped
   const auto advance_to = [&](double t) {
     const double dt = t - now;
-    if (dt <= 0.0) return;
+    if (dt <= 0.0)
+      return;
     pan.Advance(active.pan_speed * o.pan_max_speed_deg_s, o.pan_accel_deg_s2, dt);
     tilt.Advance(active.tilt_speed * o.tilt_max_speed_deg_s, o.tilt_accel_deg_s2, dt);
     zoom.Advance(active.zoom_speed * o.zoom_max_speed_log_s, o.zoom_accel_log_s2, dt);
@@ -116,7 +123,8 @@ TimedPose CommandedMotion::At(double t_s) const {
   };
   for (const CommandRow& c : commands_) {
     const double effect_s = c.t_s + o.latency_s;
-    if (effect_s >= t_s) break;
+    if (effect_s >= t_s)
+      break;
     advance_to(effect_s);
     active = c;
   }
@@ -141,17 +149,21 @@ std::vector<CommandRow> MakeCommandSchedule(const CommandedMoveOptions& options,
            p.focal_px >= options.focal_min_px * 1.01 && p.focal_px <= options.focal_max_px / 1.01;
   };
   // Time after a stop until every axis is at rest.
-  const double settle_s = options.latency_s + std::max({options.pan_max_speed_deg_s / options.pan_accel_deg_s2,
-                                                        options.tilt_max_speed_deg_s / options.tilt_accel_deg_s2,
-                                                        options.zoom_max_speed_log_s / options.zoom_accel_log_s2});
+  const double settle_s =
+      options.latency_s + std::max({options.pan_max_speed_deg_s / options.pan_accel_deg_s2,
+                                    options.tilt_max_speed_deg_s / options.tilt_accel_deg_s2,
+                                    options.zoom_max_speed_log_s / options.zoom_accel_log_s2});
   std::vector<CommandRow> commands;
   double t = options.pause_min_s + (options.pause_max_s - options.pause_min_s) * uni(rng);
   while (t + options.move_min_s < duration_s) {
     const double move_s = options.move_min_s + (options.move_max_s - options.move_min_s) * uni(rng);
     CommandRow move{t, 0.0, 0.0, 0.0};
-    if (uni(rng) < 0.8) move.pan_speed = signed_speed(0.25, 1.0);
-    if (uni(rng) < 0.5) move.tilt_speed = signed_speed(0.2, 0.8);
-    if (uni(rng) < 0.45 || (move.pan_speed == 0.0 && move.tilt_speed == 0.0)) move.zoom_speed = signed_speed(0.3, 1.0);
+    if (uni(rng) < 0.8)
+      move.pan_speed = signed_speed(0.25, 1.0);
+    if (uni(rng) < 0.5)
+      move.tilt_speed = signed_speed(0.2, 0.8);
+    if (uni(rng) < 0.45 || (move.pan_speed == 0.0 && move.tilt_speed == 0.0))
+      move.zoom_speed = signed_speed(0.3, 1.0);
     // Keep the pose inside the box at the end of the move and after it has settled: reverse an axis
     // that would leave, or drop it.
     const auto ends_inside = [&](const CommandRow& m) {
@@ -160,17 +172,21 @@ std::vector<CommandRow> MakeCommandSchedule(const CommandedMoveOptions& options,
       trial.push_back({t + move_s, 0.0, 0.0, 0.0});
       const CommandedMotion motion(options, trial);
       for (double probe = t; probe <= t + move_s + settle_s + 1e-9; probe += 0.05) {
-        if (!inside(motion.At(probe))) return false;
+        if (!inside(motion.At(probe)))
+          return false;
       }
       return true;
     };
     double* axes[3] = {&move.pan_speed, &move.tilt_speed, &move.zoom_speed};
     for (double* axis : axes) {
-      if (*axis == 0.0 || ends_inside(move)) continue;
+      if (*axis == 0.0 || ends_inside(move))
+        continue;
       *axis = -*axis;
-      if (!ends_inside(move)) *axis = 0.0;
+      if (!ends_inside(move))
+        *axis = 0.0;
     }
-    if (!ends_inside(move)) move = {t, 0.0, 0.0, 0.0};
+    if (!ends_inside(move))
+      move = {t, 0.0, 0.0, 0.0};
     if (move.pan_speed == 0.0 && move.tilt_speed == 0.0 && move.zoom_speed == 0.0) {
       t += options.pause_min_s;
       continue;
@@ -182,4 +198,4 @@ std::vector<CommandRow> MakeCommandSchedule(const CommandedMoveOptions& options,
   return commands;
 }
 
-}  // namespace ptzmr
+} // namespace ptzmr

@@ -1,21 +1,23 @@
 #include "occluders.h"
 
+#include "ptzmr/geometry/angles.h"
+
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
-#include "ptzmr/geometry/angles.h"
-
 namespace ptzmr::synth_internal {
 namespace {
 
-constexpr int kShift = 4;  // fillPoly sub-pixel bits
+constexpr int kShift = 4; // fillPoly sub-pixel bits
 constexpr double kScale = 1 << kShift;
 
 // A polygon in billboard coordinates (s to the right, h up from the foot point), metres.
 using Outline = std::vector<Eigen::Vector2d>;
 
-Outline Rect(double s0, double s1, double h0, double h1) { return {{s0, h0}, {s1, h0}, {s1, h1}, {s0, h1}}; }
+Outline Rect(double s0, double s1, double h0, double h1) {
+  return {{s0, h0}, {s1, h0}, {s1, h1}, {s0, h1}};
+}
 Outline Disc(double s, double h, double r) {
   Outline out;
   for (int i = 0; i < 16; ++i) {
@@ -25,7 +27,7 @@ Outline Disc(double s, double h, double r) {
   return out;
 }
 
-}  // namespace
+} // namespace
 
 Occluder RandomOccluder(bool car, const Eigen::Vector3d& ground_m, double speed_m_s, std::mt19937& rng) {
   std::uniform_real_distribution<double> uni(0.0, 1.0);
@@ -58,27 +60,30 @@ std::optional<Eigen::Vector3d> RandomGroundPointInView(const PtzPose& pose, cons
   for (int attempt = 0; attempt < 40; ++attempt) {
     const Eigen::Vector2d pixel(u(rng) * (intr.width - 1), (0.25 + 0.75 * u(rng)) * (intr.height - 1));
     const Eigen::Vector3d ray = PixelToRayInMount(pixel, pose, intr);
-    if (!(ray.y() > 1e-3)) continue;  // the ray must point down (mount y is down)
+    if (!(ray.y() > 1e-3))
+      continue; // the ray must point down (mount y is down)
     const Eigen::Vector3d ground = ray * (options.ground_height_m / ray.y());
     const double dist = std::hypot(ground.x(), ground.z());
-    if (dist >= options.min_distance_m && dist <= options.max_distance_m) return ground;
+    if (dist >= options.min_distance_m && dist <= options.max_distance_m)
+      return ground;
   }
   return std::nullopt;
 }
 
-Eigen::Vector3d RandomGroundPointInPanRange(double pan_min_deg, double pan_max_deg, const OccluderOptions& options,
-                                            std::mt19937& rng) {
+Eigen::Vector3d RandomGroundPointInPanRange(double pan_min_deg, double pan_max_deg,
+                                            const OccluderOptions& options, std::mt19937& rng) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const double pan = DegToRad(pan_min_deg + (pan_max_deg - pan_min_deg) * u(rng));
   const double dist = options.min_distance_m + (options.max_distance_m - options.min_distance_m) * u(rng);
   return {dist * std::sin(pan), options.ground_height_m, dist * std::cos(pan)};
 }
 
-void DrawOccluder(const Occluder& o, double t_s, const PtzPose& pose, const CameraIntrinsics& intr, cv::Mat* image,
-                  cv::Mat* coverage) {
+void DrawOccluder(const Occluder& o, double t_s, const PtzPose& pose, const CameraIntrinsics& intr,
+                  cv::Mat* image, cv::Mat* coverage) {
   const Eigen::Vector3d foot = o.ground_m + t_s * o.velocity_m_s;
   const Eigen::Vector3d horizontal(foot.x(), 0.0, foot.z());
-  if (horizontal.norm() < 1e-6) return;
+  if (horizontal.norm() < 1e-6)
+    return;
   // Billboard axes: right = horizontal, perpendicular to the line of sight; up = −y of the mount.
   const Eigen::Vector3d right = Eigen::Vector3d(foot.z(), 0.0, -foot.x()).normalized();
   const Eigen::Vector3d up(0.0, -1.0, 0.0);
@@ -88,9 +93,11 @@ void DrawOccluder(const Occluder& o, double t_s, const PtzPose& pose, const Came
   if (o.car) {
     const double len = 2.9 * h;
     parts.push_back({Rect(-0.5 * len, 0.5 * len, 0.25 * h, 0.6 * h), o.colors[0]});
-    parts.push_back({{{-0.3 * len, 0.6 * h}, {0.25 * len, 0.6 * h}, {0.13 * len, h}, {-0.2 * len, h}}, o.colors[0]});
-    parts.push_back({{{-0.26 * len, 0.63 * h}, {0.2 * len, 0.63 * h}, {0.11 * len, 0.95 * h}, {-0.18 * len, 0.95 * h}},
-                     o.colors[1]});
+    parts.push_back(
+        {{{-0.3 * len, 0.6 * h}, {0.25 * len, 0.6 * h}, {0.13 * len, h}, {-0.2 * len, h}}, o.colors[0]});
+    parts.push_back(
+        {{{-0.26 * len, 0.63 * h}, {0.2 * len, 0.63 * h}, {0.11 * len, 0.95 * h}, {-0.18 * len, 0.95 * h}},
+         o.colors[1]});
     parts.push_back({Disc(-0.3 * len, 0.23 * h, 0.22 * h), o.colors[2]});
     parts.push_back({Disc(0.3 * len, 0.23 * h, 0.22 * h), o.colors[2]});
   } else {
@@ -107,15 +114,17 @@ void DrawOccluder(const Occluder& o, double t_s, const PtzPose& pose, const Came
     for (const Eigen::Vector2d& p : outline) {
       const Eigen::Vector3d world = foot + p.x() * right + p.y() * up;
       const Projection proj = ProjectRayInMount(world, pose, intr);
-      if (!proj.in_front || std::abs(proj.pixel.x()) > 1e5 || std::abs(proj.pixel.y()) > 1e5) return;
+      if (!proj.in_front || std::abs(proj.pixel.x()) > 1e5 || std::abs(proj.pixel.y()) > 1e5)
+        return;
       pts.emplace_back(static_cast<int>(std::lround(proj.pixel.x() * kScale)),
                        static_cast<int>(std::lround(proj.pixel.y() * kScale)));
     }
     const cv::Point* data = pts.data();
     const int n = static_cast<int>(pts.size());
     cv::fillPoly(*image, &data, &n, 1, color, cv::LINE_AA, kShift);
-    if (coverage) cv::fillPoly(*coverage, &data, &n, 1, cv::Scalar(255), cv::LINE_AA, kShift);
+    if (coverage)
+      cv::fillPoly(*coverage, &data, &n, 1, cv::Scalar(255), cv::LINE_AA, kShift);
   }
 }
 
-}  // namespace ptzmr::synth_internal
+} // namespace ptzmr::synth_internal

@@ -1,18 +1,19 @@
 // Validation of the synthesis options (dataset_synth.h) and the background grid.
-#include <cmath>
-#include <cstdio>
-#include <string>
-
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/synth/dataset_synth.h"
 #include "ptzmr/util/error.h"
+
+#include <cmath>
+#include <cstdio>
+#include <string>
 
 namespace ptzmr {
 namespace {
 
 bool Finite(std::initializer_list<double> values) {
   for (double v : values)
-    if (!std::isfinite(v)) return false;
+    if (!std::isfinite(v))
+      return false;
   return true;
 }
 
@@ -21,7 +22,7 @@ void CheckSize(int width, int height, const std::string& what) {
           what + " size must be between 16 and 16384 pixels");
 }
 
-}  // namespace
+} // namespace
 
 void OccluderOptions::Check() const {
   Require(people_per_frame >= 0 && cars_per_frame >= 0 && live_people >= 0 && live_cars >= 0 &&
@@ -36,7 +37,8 @@ void BackgroundOptions::Check() const {
   Require(Finite({pan_min_deg, pan_max_deg, tilt_min_deg, tilt_max_deg, focal_px, overlap, pan_noise_deg,
                   tilt_noise_deg, focal_noise_rel, empty_reading_fraction}),
           "background options must be finite numbers");
-  Require(pan_max_deg > pan_min_deg && pan_max_deg - pan_min_deg <= 720.0, "background pan range is empty or too wide");
+  Require(pan_max_deg > pan_min_deg && pan_max_deg - pan_min_deg <= 720.0,
+          "background pan range is empty or too wide");
   Require(tilt_min_deg >= -90.0 && tilt_max_deg <= 90.0 && tilt_max_deg > tilt_min_deg,
           "background tilt range must lie in [-90, 90] degrees and not be empty");
   Require(focal_px > 0.0, "background focal length must be positive");
@@ -45,26 +47,30 @@ void BackgroundOptions::Check() const {
   Require(frames_per_view >= 1 && frames_per_view <= 100, "frames per view must be between 1 and 100");
   Require(pan_noise_deg >= 0.0 && tilt_noise_deg >= 0.0 && focal_noise_rel >= 0.0 && focal_noise_rel < 0.3,
           "reading noise must be non-negative (focal noise below 0.3)");
-  Require(empty_reading_fraction >= 0.0 && empty_reading_fraction <= 1.0, "empty reading fraction must be in [0, 1]");
+  Require(empty_reading_fraction >= 0.0 && empty_reading_fraction <= 1.0,
+          "empty reading fraction must be in [0, 1]");
   Require(jpeg_quality >= 1 && jpeg_quality <= 100, "JPEG quality must be 1..100");
 }
 
 void CommandedMoveOptions::Check() const {
-  Require(Finite({latency_s, pan_max_speed_deg_s, pan_accel_deg_s2, tilt_max_speed_deg_s, tilt_accel_deg_s2,
-                  zoom_max_speed_log_s, zoom_accel_log_s2, start_pan_deg, start_tilt_deg, start_focal_px,
-                  pan_min_deg, pan_max_deg, tilt_min_deg, tilt_max_deg, focal_min_px, focal_max_px, move_min_s,
-                  move_max_s, pause_min_s, pause_max_s}),
+  Require(Finite({latency_s,         pan_max_speed_deg_s,  pan_accel_deg_s2,  tilt_max_speed_deg_s,
+                  tilt_accel_deg_s2, zoom_max_speed_log_s, zoom_accel_log_s2, start_pan_deg,
+                  start_tilt_deg,    start_focal_px,       pan_min_deg,       pan_max_deg,
+                  tilt_min_deg,      tilt_max_deg,         focal_min_px,      focal_max_px,
+                  move_min_s,        move_max_s,           pause_min_s,       pause_max_s}),
           "commanded-move options must be finite numbers");
   Require(latency_s >= 0.0, "command latency must not be negative");
   Require(pan_max_speed_deg_s > 0.0 && tilt_max_speed_deg_s > 0.0 && zoom_max_speed_log_s > 0.0,
           "maximum speeds must be positive");
   Require(pan_accel_deg_s2 > 0.0 && tilt_accel_deg_s2 > 0.0 && zoom_accel_log_s2 > 0.0,
           "accelerations must be positive");
-  Require(pan_max_deg > pan_min_deg && tilt_max_deg > tilt_min_deg && tilt_min_deg > -90.0 && tilt_max_deg < 90.0,
+  Require(pan_max_deg > pan_min_deg && tilt_max_deg > tilt_min_deg && tilt_min_deg > -90.0 &&
+              tilt_max_deg < 90.0,
           "the commanded pan/tilt box is empty or beyond ±90° tilt");
   Require(focal_min_px > 0.0 && focal_max_px > focal_min_px, "the commanded focal range is empty");
-  Require(start_tilt_deg >= tilt_min_deg && start_tilt_deg <= tilt_max_deg && start_focal_px >= focal_min_px &&
-              start_focal_px <= focal_max_px && start_pan_deg >= pan_min_deg && start_pan_deg <= pan_max_deg,
+  Require(start_tilt_deg >= tilt_min_deg && start_tilt_deg <= tilt_max_deg &&
+              start_focal_px >= focal_min_px && start_focal_px <= focal_max_px &&
+              start_pan_deg >= pan_min_deg && start_pan_deg <= pan_max_deg,
           "the commanded start pose must lie inside the box");
   Require(move_min_s > 0.0 && move_max_s >= move_min_s && pause_min_s > 0.0 && pause_max_s >= pause_min_s,
           "move and pause durations must be positive ranges");
@@ -78,11 +84,13 @@ void LiveOptions::Check() const {
   Require(std::isfinite(trajectory_fps) && trajectory_fps > 0.0, "trajectory fps must be positive");
   Require(trajectory_width > 0, "trajectory width must be positive");
   Require(video_quality >= 1 && video_quality <= 100, "video quality must be 1..100");
-  if (trajectory_csv.empty()) commanded.Check();
+  if (trajectory_csv.empty())
+    commanded.Check();
 }
 
 void RealismOptions::Check() const {
-  Require(std::isfinite(exposure_s) && exposure_s >= 0.0 && exposure_s <= 1.0, "exposure must be in [0, 1] s");
+  Require(std::isfinite(exposure_s) && exposure_s >= 0.0 && exposure_s <= 1.0,
+          "exposure must be in [0, 1] s");
   Require(max_subframes >= 1 && max_subframes <= 64, "max sub-frames must be 1..64");
   Require(Finite({read_noise, shot_noise, gain_drift}) && read_noise >= 0.0 && shot_noise >= 0.0 &&
               gain_drift >= 0.0 && gain_drift < 0.5,
@@ -94,8 +102,10 @@ void RealismOptions::Check() const {
 
 void SynthOptions::Check() const {
   Require(make_background || make_live, "nothing to make: both background and live are off");
-  if (make_background) background.Check();
-  if (make_live) live.Check();
+  if (make_background)
+    background.Check();
+  if (make_live)
+    live.Check();
   occluders.Check();
   realism.Check();
 }
@@ -110,18 +120,21 @@ std::vector<GridView> BackgroundGrid(const BackgroundOptions& o) {
     std::vector<double> out;
     if (wrap) {
       const int n = std::max(1, static_cast<int>(std::ceil(360.0 / step - 1e-9)));
-      for (int i = 0; i < n; ++i) out.push_back(WrapDeg(lo + (i + 0.5) * 360.0 / n));
+      for (int i = 0; i < n; ++i)
+        out.push_back(WrapDeg(lo + (i + 0.5) * 360.0 / n));
       return out;
     }
     const double span = hi - lo - fov;
-    if (span <= 0.0) return std::vector<double>{0.5 * (lo + hi)};
+    if (span <= 0.0)
+      return std::vector<double>{0.5 * (lo + hi)};
     const int n = static_cast<int>(std::ceil(span / step - 1e-9)) + 1;
-    for (int i = 0; i < n; ++i) out.push_back(lo + 0.5 * fov + span * i / (n - 1));
+    for (int i = 0; i < n; ++i)
+      out.push_back(lo + 0.5 * fov + span * i / (n - 1));
     return out;
   };
   const double step = 1.0 - o.overlap;
   std::vector<double> tilts = centres(o.tilt_min_deg, o.tilt_max_deg, vfov, step * vfov, false);
-  std::reverse(tilts.begin(), tilts.end());  // top row first
+  std::reverse(tilts.begin(), tilts.end()); // top row first
   const bool wrap = o.pan_max_deg - o.pan_min_deg >= 360.0 - 1e-9;
   std::vector<GridView> views;
   for (double tilt : tilts) {
@@ -138,4 +151,4 @@ std::vector<GridView> BackgroundGrid(const BackgroundOptions& o) {
   return views;
 }
 
-}  // namespace ptzmr
+} // namespace ptzmr

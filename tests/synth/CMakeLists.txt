@@ -1,1 +1,1 @@
-ptzmr_add_layer_tests(LIBS ptzmr_synth )
+ptzmr_add_layer_tests(LIBS ptzmr_synth nlohmann_json::nlohmann_json)

@@ -21,4 +21,4 @@ namespace ptzmr {
 // 256. About 4 s of CPU time at 4096 (spread over cv::parallel_for_ threads).
 cv::Mat MakeBuiltinPanorama(int width = 4096, std::uint32_t seed = 1);
 
-}  // namespace ptzmr
+} // namespace ptzmr

@@ -8,10 +8,10 @@
 // so views across pan ±180° and at the zenith or nadir have no seams.
 #pragma once
 
+#include "ptzmr/geometry/camera.h"
+
 #include <opencv2/core.hpp>
 #include <vector>
-
-#include "ptzmr/geometry/camera.h"
 
 namespace ptzmr {
 
@@ -22,7 +22,7 @@ struct ViewRenderOptions {
   // Upper bound for the automatic choice (s² samples per pixel cost s² times the time).
   int max_supersample = 6;
 
-  void Check() const;  // throws Error
+  void Check() const; // throws Error
 };
 
 // The automatic supersampling factor: ceil(panorama pixels per radian × the largest angle a view
@@ -64,11 +64,11 @@ cv::Mat RenderView(const cv::Mat& panorama, const PtzPose& pose, const CameraInt
 // rendering each sub-frame by far less than a pixel (measured in tests/synth/view_render_test.cc).
 // Two exact map evaluations per frame instead of one per sub-frame: the cost is mostly the lookups.
 // The supersampling factor is chosen (when automatic) for the middle pose.
-cv::Mat RenderExposure(const cv::Mat& panorama, const std::vector<PtzPose>& poses, const CameraIntrinsics& intrinsics,
-                       const ViewRenderOptions& options = {});
+cv::Mat RenderExposure(const cv::Mat& panorama, const std::vector<PtzPose>& poses,
+                       const CameraIntrinsics& intrinsics, const ViewRenderOptions& options = {});
 
 // Bilinear lookup of one panorama position (col, row) with the same wrapping, as doubles per
 // channel (up to 4). For tests and single-pixel queries; RenderView does the same per sample.
 cv::Vec4d SampleEquirectPixel(const cv::Mat& panorama, double col, double row);
 
-}  // namespace ptzmr
+} // namespace ptzmr
