@@ -280,10 +280,45 @@ struct LiveWorker {
   std::thread thread;
 
   // Joins: the backend's timeouts bound how long its current read can take.
+  // The thread holds a reference to its worker, so this runs once the thread is finished or
+  // detached; on the worker thread itself (it dropped the last reference) it detaches.
   ~LiveWorker() {
     stop = true;
-    if (thread.joinable())
+    if (!thread.joinable())
+      return;
+    if (thread.get_id() == std::this_thread::get_id()) {
+      thread.detach();
+    } else {
       thread.join();
+    }
+  }
+
+  // Joins if the thread ends within timeout_s, else detaches it (a backend stuck beyond its own
+  // timeouts must not hang the program); true if joined.
+  bool JoinFor(double timeout_s) {
+    stop = true;
+    if (!thread.joinable())
+      return true;
+    const auto end = Clock::now() + std::chrono::duration<double>(timeout_s);
+    while (Clock::now() < end) {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (done)
+          break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    bool finished;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      finished = done;
+    }
+    if (finished) {
+      thread.join();
+    } else {
+      thread.detach();
+    }
+    return finished;
   }
 
   void Run(std::string input, VideoSourceKind kind, VideoSourceOptions options) {
@@ -302,9 +337,8 @@ struct LiveWorker {
       } else {
         cap.open(input, cv::CAP_FFMPEG,
                  {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, open_ms, cv::CAP_PROP_READ_TIMEOUT_MSEC, read_ms});
-        if (!cap.isOpened() && options.backend == VideoSourceOptions::Backend::kAuto && !stop) {
-          cap.open(input, cv::CAP_ANY);
-        }
+        // No fallback to other backends here: only FFmpeg's honours the open/read timeouts, and a
+        // backend blocked in open() could never be joined.
       }
     } catch (const cv::Exception& e) {
       Fail(std::string("OpenCV: ") + e.err);
@@ -368,10 +402,8 @@ public:
 
   ~LiveVideoSource() override {
     Abandon();
-    for (auto& worker : graveyard_) {
-      if (worker->thread.joinable())
-        worker->thread.join();
-    }
+    for (auto& worker : graveyard_)
+      worker->JoinFor(options_.read_timeout_s + options_.open_timeout_s + 1.0);
   }
 
   bool Read(VideoFrame* frame) override {
@@ -434,7 +466,7 @@ private:
   bool Connect(std::string* why) {
     auto worker = std::make_shared<LiveWorker>();
     worker->capacity = capacity_;
-    worker->thread = std::thread([w = worker.get(), input = input_, kind = kind_, options = options_] {
+    worker->thread = std::thread([w = worker, input = input_, kind = kind_, options = options_] {
       w->Run(input, kind, options);
       std::lock_guard<std::mutex> lock(w->mutex);
       w->done = true;
