@@ -5,12 +5,16 @@
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/geometry/rotation.h"
 #include "ptzmr/map/keyray_map.h"
+#include "ptzmr/synth/view_render.h"
 #include "ptzmr/util/error.h"
+#include "testing/testing.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -426,6 +430,70 @@ TEST(KeyRayMapBuild, RejectsDescriptorsThatAreNotEightBitSift) {
   KeyRayBuildOptions bad;
   bad.max_scale_ratio = 0.5;
   EXPECT_THROW(KeyRayMap::Build({view}, bad), Error);
+}
+
+} // namespace
+} // namespace ptzmr
+
+namespace ptzmr {
+namespace {
+
+// Real SIFT (through ptzmr/features) on views rendered from the real panorama at exact poses: a
+// point repeated in three views becomes one key-ray seen by three, and no key-ray has a close twin
+// with a like descriptor (a duplicate that merging missed).
+TEST(KeyRayMapBuild, RealSiftOnRenderedViewsMergesRepeatedPoints) {
+  const cv::Mat full = cv::imread(testing::SharedData("panoramas/pannellum-examplepano.jpg").string());
+  ASSERT_FALSE(full.empty());
+  const CameraIntrinsics intr = CameraIntrinsics::Centered(640, 360);
+  const std::vector<PtzPose> poses = {PtzPose::FromDegrees(0.0, 5.0, 600.0),
+                                      PtzPose::FromDegrees(6.0, 7.0, 650.0),
+                                      PtzPose::FromDegrees(3.0, 2.0, 560.0)};
+  std::vector<ViewObservations> views;
+  for (const PtzPose& p : poses) {
+    ViewObservations v;
+    v.pose = p;
+    v.intrinsics = intr;
+    v.features = DetectSift(RenderView(full, p, intr), SiftOptions{});
+    views.push_back(v);
+  }
+  KeyRayBuildStats stats;
+  const KeyRayMap map = KeyRayMap::Build(views, KeyRayBuildOptions{}, &stats);
+  // Key-rays inside all three views (with a 10 px border), by the number of views that saw them.
+  int inside = 0, seen_by_three = 0;
+  for (std::size_t k = 0; k < map.size(); ++k) {
+    bool in_all = true;
+    for (const PtzPose& p : poses) {
+      const Projection pr = ProjectRayInMount(map[k].ray_in_mount.cast<double>(), p, intr);
+      in_all = in_all && pr.in_front && pr.pixel.x() > 10 && pr.pixel.y() > 10 && pr.pixel.x() < 629 &&
+               pr.pixel.y() < 349;
+    }
+    inside += in_all;
+    seen_by_three += in_all && map[k].num_views == 3;
+  }
+  std::printf("features %d, key-rays %d, in all three views %d, of which seen by three %d\n",
+              stats.num_features, stats.num_key_rays, inside, seen_by_three);
+  ASSERT_GT(inside, 200);
+  // Measured: 9490 features, 5570 key-rays, 3312 inside all three views, 1116 of them seen by all
+  // three (SIFT's repeatability between focal lengths 560..650 sets this; a merge radius of 2 or 4 px
+  // changes nothing), 40 near twins (features of one view, which are never merged).
+  EXPECT_GT(seen_by_three, inside / 4);
+  EXPECT_LT(stats.num_key_rays, stats.num_features - inside / 2);
+  // No near twins: two key-rays within a pixel (1/600 rad) with descriptors closer than the merge limit.
+  int twins = 0;
+  for (std::size_t k = 0; k < map.size(); ++k) {
+    for (int j : map.QueryCone(map[k].ray_in_mount.cast<double>(), 1.0 / 600.0)) {
+      if (j <= static_cast<int>(k))
+        continue;
+      if (cv::norm(map.descriptors().row(static_cast<int>(k)), map.descriptors().row(j), cv::NORM_L2) <
+              200.0 &&
+          std::abs(std::log(static_cast<double>(
+              map[k].scale_rad / map[static_cast<std::size_t>(j)].scale_rad))) < std::log(2.0)) {
+        ++twins;
+      }
+    }
+  }
+  std::printf("near twins: %d\n", twins);
+  EXPECT_LT(twins, inside / 40);
 }
 
 } // namespace
