@@ -475,7 +475,8 @@ TEST(KeyRayMapBuild, RealSiftOnRenderedViewsMergesRepeatedPoints) {
   ASSERT_GT(inside, 200);
   // Measured: 9490 features, 5570 key-rays, 3312 inside all three views, 1116 of them seen by all
   // three (SIFT's repeatability between focal lengths 560..650 sets this; a merge radius of 2 or 4 px
-  // changes nothing), 40 near twins (features of one view, which are never merged).
+  // changes nothing), 40 near twins (not analysed; presumably two features of one view, which are
+  // never merged).
   EXPECT_GT(seen_by_three, inside / 4);
   EXPECT_LT(stats.num_key_rays, stats.num_features - inside / 2);
   // No near twins: two key-rays within a pixel (1/600 rad) with descriptors closer than the merge limit.
