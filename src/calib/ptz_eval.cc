@@ -36,22 +36,30 @@ PtzStereoCalibrationInput FromStereoCalibration(const StereoCalibration& c) {
 StereoCalibration CalibrateSyntheticStereo(const SyntheticPtzRig& rig, int views,
                                            const ChessboardRenderOptions& render, std::uint64_t seed) {
   const std::vector<Rigid3d> poses = StereoCalibrationBoardPoses(rig, views, seed);
+  const ChessboardRenderer renderers[2] = {{rig.left.camera, rig.calibration_board, render},
+                                           {rig.right.camera, rig.calibration_board, render}};
   std::vector<std::vector<cv::Point2f>> corners[2];
-  for (int s = 0; s < 2; ++s) {
-    const ChessboardRenderer renderer(rig.side(s == 1).camera, rig.board, render);
-    for (size_t i = 0; i < poses.size(); ++i) {
+  for (size_t i = 0; i < poses.size(); ++i) {
+    // A pair is used only where both cameras find the board (grazing views may fail, as in real life).
+    std::vector<cv::Point2f> found[2];
+    bool ok = true;
+    for (int s = 0; s < 2 && ok; ++s) {
       const Rigid3d cam_from_board = s == 0 ? poses[i] : rig.right0_from_left0 * poses[i];
-      std::vector<cv::Point2f> found;
-      Require(DetectChessboard(renderer.Render(cam_from_board, seed + 31 * i + 7 * static_cast<size_t>(s)),
-                               rig.board, &found, {true, 4}),
-              "synthetic stereo calibration: board " + std::to_string(i) + " not found");
+      const std::uint64_t noise_seed = seed + 31 * i + 7 * static_cast<size_t>(s);
+      ok = DetectChessboard(renderers[s].Render(cam_from_board, noise_seed), rig.calibration_board, &found[s],
+                            {true, 4});
       // Only resolves the 180° ambiguity of the corner order (both cameras must agree on it).
-      AlignCornerOrder(ProjectBoard(rig.side(s == 1).camera, rig.board, cam_from_board), &found);
-      corners[s].push_back(std::move(found));
+      if (ok)
+        AlignCornerOrder(ProjectBoard(rig.side(s == 1).camera, rig.calibration_board, cam_from_board),
+                         &found[s]);
     }
+    if (!ok)
+      continue;
+    for (int s = 0; s < 2; ++s)
+      corners[s].push_back(std::move(found[s]));
   }
   IntrinsicsOptions o;
-  o.board = rig.board;
+  o.board = rig.calibration_board;
   o.detect = {true, 4};
   o.fix_k3 = true; // k1, k2, p1, p2: k3 is poorly constrained by boards that stay clear of the corners
   const cv::Size size(rig.left.camera.width, rig.left.camera.height);

@@ -44,12 +44,14 @@ void SyntheticPtzRigOptions::Check() const {
           "synthetic rig: baseline and distance must be positive");
   Require(axis_offset_m >= 0.0 && misalignment_deg >= 0.0, "synthetic rig: offsets must not be negative");
   board.Check();
+  calibration_board.Check();
 }
 
 SyntheticPtzRig SyntheticPtzRig::Make(const SyntheticPtzRigOptions& o) {
   o.Check();
   SyntheticPtzRig rig;
   rig.board = o.board;
+  rig.calibration_board = o.calibration_board;
   PinholeCamera cam;
   cam.width = o.width;
   cam.height = o.height;
@@ -90,7 +92,7 @@ SyntheticPtzRig SyntheticPtzRig::Make(const SyntheticPtzRigOptions& o) {
 std::vector<Rigid3d> StereoCalibrationBoardPoses(const SyntheticPtzRig& rig, int count, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
-  const ChessboardSpec& b = rig.board;
+  const ChessboardSpec& b = rig.calibration_board;
   const double w = (b.cols - 1) * b.square_size, h = (b.rows - 1) * b.square_size;
   const double margin_px = 25.0;
   std::vector<Rigid3d> poses;
@@ -98,8 +100,8 @@ std::vector<Rigid3d> StereoCalibrationBoardPoses(const SyntheticPtzRig& rig, int
     const double z = 0.35 + 0.175 * (uni(rng) + 1.0);
     const Eigen::Vector3d centre(0.5 * rig.right0_from_left0.inverse().translation().x() + 0.12 * uni(rng),
                                  0.08 * uni(rng), z);
-    const Eigen::Matrix3d r = (Eigen::AngleAxisd(DegToRad(30.0 * uni(rng)), Eigen::Vector3d::UnitY()) *
-                               Eigen::AngleAxisd(DegToRad(30.0 * uni(rng)), Eigen::Vector3d::UnitX()) *
+    const Eigen::Matrix3d r = (Eigen::AngleAxisd(DegToRad(40.0 * uni(rng)), Eigen::Vector3d::UnitY()) *
+                               Eigen::AngleAxisd(DegToRad(40.0 * uni(rng)), Eigen::Vector3d::UnitX()) *
                                Eigen::AngleAxisd(DegToRad(15.0 * uni(rng)), Eigen::Vector3d::UnitZ()))
                                   .toRotationMatrix();
     Rigid3d left0_from_board = Rigid3d::Identity();

@@ -1,1 +1,5 @@
-ptzmr_add_layer_tests(LIBS ptzmr_calib ptzmr_synth)
+set(PTZMR_CALIB_TEST_LIBS ptzmr_calib)
+if(TARGET ptzmr_synth)
+  list(APPEND PTZMR_CALIB_TEST_LIBS ptzmr_synth)
+endif()
+ptzmr_add_layer_tests(LIBS ${PTZMR_CALIB_TEST_LIBS})

@@ -58,9 +58,9 @@ int main(int argc, char** argv) {
   PtzStereoCalibrationInput calibration = TrueCalibration(rig);
   if (calibrated) {
     PtzEvalOptions o;
-    const StereoCalibration stereo = CalibrateSyntheticStereo(rig, 15, o.render, 5);
+    const StereoCalibration stereo = CalibrateSyntheticStereo(rig, 20, o.render, 5);
     std::printf(
-        "Stereo calibration from 15 rendered pairs: rms %.3f px (left %.3f, right %.3f), baseline %.2f cm "
+        "Stereo calibration from 20 rendered pairs: rms %.3f px (left %.3f, right %.3f), baseline %.2f cm "
         "(truth 21.00)\n",
         stereo.rms_px, stereo.left.rms_px, stereo.right.rms_px, 100 * stereo.BaselineLength());
     calibration = FromStereoCalibration(stereo);

@@ -140,7 +140,7 @@ void RunEval(const EvalCli& o) {
   PtzStereoCalibrationInput calibration = TrueCalibration(rig);
   nlohmann::json j;
   if (o.calibrated) {
-    const StereoCalibration s = CalibrateSyntheticStereo(rig, 15, e.render, 5);
+    const StereoCalibration s = CalibrateSyntheticStereo(rig, 20, e.render, 5);
     calibration = FromStereoCalibration(s);
     j["stereo_calibration"] = {{"rms_px", s.rms_px}, {"baseline_m", s.BaselineLength()}};
   }

@@ -42,10 +42,11 @@ struct SyntheticPtzRigOptions {
   int height = 480;
   double focal_px = 550.0;
   LensDistortion distortion{-0.12, 0.08, 0.0008, -0.0005, 0.0};
-  double baseline_m = 0.21;      // the paper's rig
-  double axis_offset_m = 0.010;  // optical centre in front of the pan and tilt axes
-  double misalignment_deg = 1.2; // angles of the axes off their ideal directions
-  ChessboardSpec board{9, 6, 0.015};
+  double baseline_m = 0.21;                     // the paper's rig
+  double axis_offset_m = 0.010;                 // optical centre in front of the pan and tilt axes
+  double misalignment_deg = 1.2;                // angles of the axes off their ideal directions
+  ChessboardSpec board{9, 6, 0.015};            // the LUT boards (small: in view over the pan range)
+  ChessboardSpec calibration_board{9, 6, 0.03}; // the stereo calibration's (large: constrains K well)
   double lut_board_distance_m = 0.5;
   void Check() const;
 };
@@ -53,14 +54,15 @@ struct SyntheticPtzRigOptions {
 struct SyntheticPtzRig {
   SyntheticPtzCamera left, right;
   Rigid3d right0_from_left0 = Rigid3d::Identity(); // the true stereo extrinsics at (0, 0)
-  ChessboardSpec board;
+  ChessboardSpec board;                            // LUT boards
+  ChessboardSpec calibration_board;                // stereo calibration at (0, 0)
 
   static SyntheticPtzRig Make(const SyntheticPtzRigOptions& options);
   const SyntheticPtzCamera& side(bool right_side) const { return right_side ? right : left; }
 };
 
-// Board poses for a stereo calibration at (0, 0): a board 0.35–0.7 m in front of the rig, tilted up
-// to ±30°, every corner inside both images (with a margin). Seeded.
+// Poses of the calibration board for a stereo calibration at (0, 0): 0.35–0.7 m in front of the rig,
+// turned up to ±40° about x and y, every corner inside both images (with a margin). Seeded.
 std::vector<Rigid3d> StereoCalibrationBoardPoses(const SyntheticPtzRig& rig, int count, std::uint64_t seed);
 
 } // namespace ptzmr::calib
