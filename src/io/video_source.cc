@@ -126,13 +126,9 @@ public:
     {
       // OpenCV logs every backend it tries on a file none can read: one clear error line is ours.
       const QuietOpenCvLog quiet;
-      if (api == cv::CAP_ANY) {
-        cap_.open(input, cv::CAP_FFMPEG);
-        if (!cap_.isOpened())
-          cap_.open(input, cv::CAP_GSTREAMER);
-      } else {
-        cap_.open(input, api);
-      }
+      // Auto = FFmpeg: probing further backends on a bad file prints their own errors (GStreamer
+      // writes to stderr directly) and can leave pipelines half torn down.
+      cap_.open(input, api == cv::CAP_ANY ? cv::CAP_FFMPEG : api);
     }
     Require(cap_.isOpened(), "cannot open video (unreadable or not a video): " + input);
     const double count = cap_.get(cv::CAP_PROP_FRAME_COUNT);
