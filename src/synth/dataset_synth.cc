@@ -219,6 +219,7 @@ void WriteLive(const cv::Mat& pano, const fs::path& dir, const SynthOptions& o, 
         synth_internal::RandomGroundPointInPanRange(src.pan_min_deg, src.pan_max_deg, o.occluders, rng);
     occluders.push_back(
         synth_internal::RandomOccluder(car, ground, car ? 5.0 + 5.0 * uni(rng) : 1.0 + 0.6 * uni(rng), rng));
+    occluders.back().span_m = car ? 12.0 : 5.0;
   }
   const double phase1 = 2.0 * kPi * uni(rng), phase2 = 2.0 * kPi * uni(rng);
   const auto gain_at = [&](double t) {

@@ -80,7 +80,15 @@ Eigen::Vector3d RandomGroundPointInPanRange(double pan_min_deg, double pan_max_d
 
 void DrawOccluder(const Occluder& o, double t_s, const PtzPose& pose, const CameraIntrinsics& intr,
                   cv::Mat* image, cv::Mat* coverage) {
-  const Eigen::Vector3d foot = o.ground_m + t_s * o.velocity_m_s;
+  // Back and forth (a triangle wave in time) so a moving figure stays where it was placed.
+  double travel_s = t_s;
+  const double speed = o.velocity_m_s.norm();
+  if (o.span_m > 0.0 && speed > 0.0) {
+    const double half_period = o.span_m / speed;
+    const double phase = std::fmod(std::abs(t_s), 2.0 * half_period);
+    travel_s = (phase < half_period ? phase : 2.0 * half_period - phase) - 0.5 * half_period;
+  }
+  const Eigen::Vector3d foot = o.ground_m + travel_s * o.velocity_m_s;
   const Eigen::Vector3d horizontal(foot.x(), 0.0, foot.z());
   if (horizontal.norm() < 1e-6)
     return;

@@ -16,6 +16,7 @@ struct Occluder {
   bool car = false;
   Eigen::Vector3d ground_m = Eigen::Vector3d::Zero(); // foot point at t = 0 (mount frame, y = camera height)
   Eigen::Vector3d velocity_m_s = Eigen::Vector3d::Zero();
+  double span_m = 0.0; // walks back and forth over this length centred on ground_m (0 = straight on)
   double height_m = 1.75;
   cv::Scalar colors[3]; // person: shirt, trousers, skin; car: body, windows, tyres
 };

@@ -26,8 +26,9 @@
 namespace ptzmr {
 
 // People- and car-sized shapes standing on the ground plane (camera ground_height_m above it), drawn
-// over the rendered views. In the background each frame of a view places them anew (they move between
-// frames); in the live sequence they walk/drive on straight lines.
+// over the rendered views (without depth: keep them nearer than the scene's structures; the built-in
+// scene's buildings stand 25 m and more away). In the background each frame of a view places them anew
+// (they move between frames); in the live sequence they walk (5 m) or drive (12 m) back and forth.
 struct OccluderOptions {
   int people_per_frame = 4; // background, per frame
   int cars_per_frame = 2;   // background, per frame
@@ -35,7 +36,7 @@ struct OccluderOptions {
   int live_cars = 1;
   double ground_height_m = 6.0; // camera height above the ground
   double min_distance_m = 8.0;  // occluders stand between these ground distances
-  double max_distance_m = 60.0;
+  double max_distance_m = 22.0;
 
   void Check() const;
 };
