@@ -43,8 +43,9 @@ struct PairwiseOptions {
   // MatchGated): a feature of b is compared only with the features of a near where the readings
   // predict it, within gate_deg (reading error) · f_a + gate_focal_fraction · half diagonal (focal
   // reading error). Fewer comparisons and fewer ambiguous matches; if the gated pair fails
-  // verification, the pair is matched again without the gate.
-  bool gate_with_readings = true;
+  // verification, the pair is matched again without the gate. Off by default: measured on `ptzmr synth`
+  // data it is faster but less accurate (aligned pan median 0.0048° against 0.0016° ungated).
+  bool gate_with_readings = false;
   double gate_deg = 2.5;
   double gate_focal_fraction = 0.08;
   std::uint64_t seed = 0;

@@ -1,0 +1,218 @@
+// The map builder end to end: `ptzmr synth` renders data sets from the real panoramas (occluders,
+// sensor noise, JPEG, approximate readings); `ptzmr map` builds the map; the view poses are compared
+// with the truth (aligned errors, CONVENTIONS §6). And bad input: missing, corrupt and featureless
+// views, views with no overlap.
+#include "ptzmr/geometry/angles.h"
+#include "ptzmr/io/dataset.h"
+#include "ptzmr/map/map_builder.h"
+#include "ptzmr/map/map_file.h"
+#include "ptzmr/synth/view_render.h"
+#include "ptzmr/util/error.h"
+#include "testing/testing.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <gtest/gtest.h>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
+
+namespace ptzmr {
+namespace {
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+struct PoseErrors {
+  std::size_t compared = 0;
+  double pan_median = 0, pan_max = 0, tilt_median = 0, tilt_max = 0, focal_median = 0, focal_max = 0;
+  double pan_offset = 0;
+};
+
+PoseErrors AlignedErrors(const std::vector<ViewPoseRow>& estimate, const std::vector<ViewPoseRow>& truth) {
+  std::map<std::string, ViewPoseRow> by_name;
+  for (const auto& t : truth)
+    by_name[t.view] = t;
+  std::vector<double> pan_diff;
+  for (const auto& e : estimate)
+    pan_diff.push_back(WrapDeg(e.pan_deg - by_name.at(e.view).pan_deg));
+  PoseErrors out;
+  out.pan_offset = Median(pan_diff);
+  std::vector<double> pan, tilt, focal;
+  for (const auto& e : estimate) {
+    const ViewPoseRow& t = by_name.at(e.view);
+    pan.push_back(std::abs(WrapDeg(e.pan_deg - t.pan_deg - out.pan_offset)));
+    tilt.push_back(std::abs(e.tilt_deg - t.tilt_deg));
+    focal.push_back(std::abs(e.focal_px / t.focal_px - 1.0));
+  }
+  out.compared = pan.size();
+  out.pan_median = Median(pan), out.pan_max = *std::max_element(pan.begin(), pan.end());
+  out.tilt_median = Median(tilt), out.tilt_max = *std::max_element(tilt.begin(), tilt.end());
+  out.focal_median = Median(focal), out.focal_max = *std::max_element(focal.begin(), focal.end());
+  return out;
+}
+
+// A small data set by `ptzmr synth`: 640 × 360 views at f ≈ 600 px, three frames each with people and
+// cars, readings with 0.5° / 3 % noise.
+void Synthesize(const std::string& panorama, const std::filesystem::path& out) {
+  const testing::RunResult r =
+      testing::RunPtzmr({"-q",         "synth",
+                         "--panorama", testing::SharedData("panoramas/" + panorama).string(),
+                         "--out",      out.string(),
+                         "--no-live",  "--bg-width",
+                         "640",        "--bg-height",
+                         "360",        "--bg-focal",
+                         "600",        "--pan-min",
+                         "-60",        "--pan-max",
+                         "60",         "--tilt-min",
+                         "-30",        "--tilt-max",
+                         "12",         "--frames-per-view",
+                         "3",          "--seed",
+                         "5"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+}
+
+void CheckEndToEnd(const std::string& panorama) {
+  testing::TempDir tmp;
+  ASSERT_NO_FATAL_FAILURE(Synthesize(panorama, tmp / "data"));
+  const auto views = tmp / "data" / "background";
+  const testing::RunResult r = testing::RunPtzmr(
+      {"-q", "map", "--views", views.string(), "--out", (tmp / "scene.map").string(), "--panorama",
+       (tmp / "pano.png").string(), "--poses-out", (tmp / "poses.csv").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::printf("%s", r.out.c_str());
+  const std::vector<ViewPoseRow> truth = ReadViewPoses(views / "truth.csv");
+  const std::vector<ViewPoseRow> poses = ReadViewPoses(tmp / "poses.csv");
+  ASSERT_GE(truth.size(), 8u);
+  EXPECT_EQ(poses.size(), truth.size()) << "every view kept";
+  const PoseErrors e = AlignedErrors(poses, truth);
+  std::printf("%s: %zu views, aligned pan median %.5f max %.5f deg, tilt median %.5f max %.5f deg, focal "
+              "median %.4f %% max %.4f %%, offset %.3f deg\n",
+              panorama.c_str(), e.compared, e.pan_median, e.pan_max, e.tilt_median, e.tilt_max,
+              100.0 * e.focal_median, 100.0 * e.focal_max, e.pan_offset);
+  EXPECT_LE(e.pan_median, 0.005);
+  EXPECT_LE(e.tilt_median, 0.005);
+  EXPECT_LE(e.pan_max, 0.02);
+  EXPECT_LE(e.tilt_max, 0.02);
+  EXPECT_LE(e.focal_median, 0.0003);
+  EXPECT_LT(std::abs(e.pan_offset), 0.5); // the gauge follows readings of 0.5° noise
+
+  // The map file holds what track and render need.
+  const PtzMap map = LoadMap(tmp / "scene.map");
+  EXPECT_EQ(map.views.size(), truth.size());
+  EXPECT_GT(map.keyrays.size(), 1000u);
+  EXPECT_EQ(map.camera.width, 640);
+  EXPECT_EQ(map.panorama.cols, 2 * map.panorama.rows);
+  const cv::Mat png = cv::imread((tmp / "pano.png").string(), cv::IMREAD_UNCHANGED);
+  EXPECT_EQ(png.channels(), 4);
+}
+
+TEST(MapBuilder, EndToEndAccuracyPannellum) {
+  CheckEndToEnd("pannellum-examplepano.jpg");
+}
+
+// Hand-made data sets for bad input: views rendered from the real panorama.
+class MapBuilderInput : public ::testing::Test {
+protected:
+  static const cv::Mat& Panorama() {
+    static const cv::Mat panorama =
+        cv::imread(testing::SharedData("panoramas/pannellum-examplepano.jpg").string(), cv::IMREAD_COLOR);
+    return panorama;
+  }
+  void AddView(const std::string& name, const cv::Mat& image, std::optional<double> pan_deg = {},
+               std::optional<double> tilt_deg = {}) {
+    const std::string file = name + ".png";
+    cv::imwrite((dir() / file).string(), image);
+    rows_.push_back({name, file, pan_deg, tilt_deg, std::optional<double>(600.0)});
+  }
+  cv::Mat Render(double pan_deg, double tilt_deg) const {
+    return RenderView(Panorama(), PtzPose::FromDegrees(pan_deg, tilt_deg, 600.0),
+                      CameraIntrinsics::Centered(640, 360));
+  }
+  std::filesystem::path dir() const { return tmp_.path(); }
+  void WriteCsv() { WriteViews(dir() / "views.csv", rows_); }
+  MapBuildOptions Options() const {
+    MapBuildOptions o;
+    o.make_panorama = false;
+    return o;
+  }
+  testing::TempDir tmp_;
+  std::vector<ViewRow> rows_;
+};
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST_F(MapBuilderInput, MissingFileIsNamed) {
+  AddView("a", Render(0, -5), 0.0, -5.0);
+  rows_.push_back({"b", "nowhere.jpg", 20.0, -5.0, 600.0});
+  WriteCsv();
+  const std::string message = ErrorOf([&] { BuildMap(dir(), Options()); });
+  EXPECT_NE(message.find("nowhere.jpg"), std::string::npos) << message;
+}
+
+TEST_F(MapBuilderInput, CorruptFileIsNamed) {
+  AddView("a", Render(0, -5), 0.0, -5.0);
+  std::ofstream(dir() / "broken.jpg") << "this is not a JPEG";
+  rows_.push_back({"b", "broken.jpg", 20.0, -5.0, 600.0});
+  WriteCsv();
+  const std::string message = ErrorOf([&] { BuildMap(dir(), Options()); });
+  EXPECT_NE(message.find("broken.jpg"), std::string::npos) << message;
+}
+
+TEST_F(MapBuilderInput, FeaturelessViewIsLeftOutByName) {
+  AddView("left", Render(-15, -5), -15.0, -5.0);
+  AddView("mid", Render(0, -5), 0.0, -5.0);
+  AddView("right", Render(15, -5), 15.0, -5.0);
+  AddView("wall", cv::Mat(360, 640, CV_8UC3, cv::Scalar(240, 240, 240)), 30.0, -5.0);
+  WriteCsv();
+  const MapBuildReport report = BuildMap(dir(), Options());
+  ASSERT_EQ(report.dropped_views.size(), 1u);
+  EXPECT_EQ(report.dropped_views[0].rfind("wall: featureless", 0), 0u) << report.dropped_views[0];
+  ASSERT_EQ(report.map.views.size(), 3u);
+  EXPECT_NEAR(report.map.views[2].pose.pan_deg() - report.map.views[0].pose.pan_deg(), 30.0, 0.02);
+}
+
+TEST_F(MapBuilderInput, ViewWithoutOverlapIsLeftOutByName) {
+  AddView("a", Render(0, -5)); // no readings: every pair is tried
+  AddView("b", Render(15, -5));
+  AddView("far", Render(170, -5));
+  WriteCsv();
+  const MapBuildReport report = BuildMap(dir(), Options());
+  ASSERT_EQ(report.dropped_views.size(), 1u);
+  EXPECT_EQ(report.dropped_views[0].rfind("far: no verified overlap", 0), 0u) << report.dropped_views[0];
+  EXPECT_EQ(report.map.views.size(), 2u);
+}
+
+TEST_F(MapBuilderInput, NoOverlapAtAllIsAClearError) {
+  AddView("a", Render(0, -5), 0.0, -5.0);
+  AddView("b", Render(120, -5), 120.0, -5.0);
+  WriteCsv();
+  const std::string message = ErrorOf([&] { BuildMap(dir(), Options()); });
+  EXPECT_NE(message.find("no two views"), std::string::npos) << message;
+}
+
+TEST_F(MapBuilderInput, CommandLineReportsBadInputInOneLine) {
+  AddView("a", Render(0, -5), 0.0, -5.0);
+  rows_.push_back({"b", "nowhere.jpg", 20.0, -5.0, 600.0});
+  WriteCsv();
+  const testing::RunResult r =
+      testing::RunPtzmr({"-q", "map", "--views", dir().string(), "--out", (dir() / "x.map").string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(r.err.rfind("ptzmr map: error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("nowhere.jpg"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir() / "x.map"));
+}
+
+} // namespace
+} // namespace ptzmr
