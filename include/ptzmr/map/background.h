@@ -27,9 +27,6 @@ struct MedianBackgroundOptions {
   void Check() const; // throws Error
 };
 
-// The first name of MedianBackgroundOptions, kept until map_builder.h moves to the new one. It
-// collides with synth's BackgroundOptions (dataset_synth.h) in a file that includes both headers.
-using BackgroundOptions = MedianBackgroundOptions;
 
 // Background of frames of one view. Frames must be non-empty, of one size and one type, with depth
 // CV_8U, CV_16U or CV_32F and 1–4 channels (Error otherwise). One frame is returned as it is (a copy).

@@ -23,7 +23,7 @@
 namespace ptzmr {
 
 struct MapBuildOptions {
-  BackgroundOptions background;
+  MedianBackgroundOptions background;
   SiftOptions sift;
   ViewPosesOptions poses;
   PanoramaOptions panorama;
