@@ -43,9 +43,9 @@ void RunExport(const ExportCommandOptions& o) {
 
 void AddExportCommand(CLI::App& app) {
   auto o = std::make_shared<ExportCommandOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "export-gltf", "Write the map's panorama on its half-sphere (textured from inside, unlit) as a\n"
-                     "glTF 2.0 binary (.glb), +Y up, metres, the mount at the origin");
+  CLI::App* sub = app.add_subcommand("export-gltf", "Write the map's half-sphere scene as a glTF 2.0 binary (.glb)");
+  sub->footer("The map's panorama on its half-sphere (textured from inside, unlit) as a glTF 2.0 binary\n"
+              "(.glb), +Y up, metres, the mount at the origin.");
   sub->add_option("--map", o->map, "Map file (ptzmr map)")->required();
   sub->add_option("--out", o->out, "Output .glb")->required();
   sub->add_option("--content", o->content, "glTF/glb content to include (at the mount); repeatable");

@@ -99,9 +99,8 @@ void RunMap(const MapCommandOptions& o) {
 
 void AddMapCommand(CLI::App& app) {
   auto o = std::make_shared<MapCommandOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "map",
-      "Build the map of a scene from background views: one background per view (temporal median of its\n"
+  CLI::App* sub = app.add_subcommand("map", "Build the panorama and key-ray map of a scene from background views");
+  sub->footer("Build the map of a scene from background views: one background per view (temporal median of its\n"
       "frames), SIFT features, pairwise rotations, a global bundle adjustment of every view's pan, tilt\n"
       "and focal length (gauge: the camera's pan readings), a seamless equirectangular panorama and the\n"
       "key-ray map. Views that cannot be posed are left out and named on standard error.");

@@ -99,9 +99,8 @@ void RunRender(const RenderCommandOptions& o) {
 
 void AddRenderCommand(CLI::App& app) {
   auto o = std::make_shared<RenderCommandOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "render",
-      "Draw each live frame at its tracked pose into the virtual scene: the map's panorama on a half-sphere\n"
+  CLI::App* sub = app.add_subcommand("render", "Draw the live frames at their poses into the panorama scene (OSMesa or a window)");
+  sub->footer("Draw each live frame at its tracked pose into the virtual scene: the map's panorama on a half-sphere\n"
       "around the mount, the frame projected onto it through the camera model, its outline (red box) and\n"
       "glTF content. Writes PNG frames (a folder, or a pattern such as out/f_%05d.png) or a video (.avi,\n"
       ".mp4, .mkv, .mov), headless through OSMesa; --show opens a window instead (needs a display).");

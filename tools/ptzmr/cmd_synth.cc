@@ -62,9 +62,8 @@ void Run(SynthCliOptions o) {
 void AddSynthCommand(CLI::App& app) {
   auto opts = std::make_shared<SynthCliOptions>();
   ptzmr::SynthOptions& s = opts->synth;
-  CLI::App* sub = app.add_subcommand(
-      "synth",
-      "Render a synthetic data set with exact ground truth (CONVENTIONS §3) from an equirectangular "
+  CLI::App* sub = app.add_subcommand("synth", "Render a synthetic data set with exact ground truth from a panorama");
+  sub->footer("Render a synthetic data set with exact ground truth (CONVENTIONS §3) from an equirectangular "
       "panorama:\n"
       "background/ (a grid of views with moving people and cars, noisy readings, truth.csv) and live/\n"
       "(video.avi, frames.csv, truth.csv and, for commanded moves, commands.csv), plus scene.json.\n"

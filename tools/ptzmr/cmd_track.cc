@@ -136,9 +136,8 @@ void RunTrack(const TrackCliOptions& o) {
 
 void AddTrackCommand(CLI::App& app) {
   auto opts = std::make_shared<TrackCliOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "track",
-      "Pose every frame of a video or stream (pan, tilt, focal) against a key-ray map: motion-model\n"
+  CLI::App* sub = app.add_subcommand("track", "Pose every frame of a video or stream (pan, tilt, focal) against a map");
+  sub->footer("Pose every frame of a video or stream (pan, tilt, focal) against a key-ray map: motion-model\n"
       "prediction, KLT-followed and SIFT-matched key-rays, two-point RANSAC, LM refinement");
   sub->add_option("--map", opts->map, "Map file written by `ptzmr map`")->required();
   sub->add_option(
