@@ -138,11 +138,12 @@ TEST(Demo, RunsEndToEndAndProducesItsOutputs) {
   for (const char* file :
        {"demo.json", "scene_panorama.jpg", "dataset/scene.json", "dataset/background/views.csv",
         "dataset/background/truth.csv", "dataset/live/video.avi", "dataset/live/frames.csv",
-        "dataset/live/truth.csv", "eval/readings_views.csv", "eval/readings_views.json"}) {
+        "dataset/live/truth.csv", "eval/readings_views.csv", "eval/readings_views.json", "scene.map",
+        "map_panorama.png", "eval/map_views.csv", "eval/map_views.json", "poses.csv", "eval/track.json"}) {
     EXPECT_TRUE(std::filesystem::is_regular_file(out / file)) << file;
   }
   const nlohmann::json summary = nlohmann::json::parse(Slurp(out / "demo.json"));
-  EXPECT_EQ(summary["stages"], nlohmann::json::array({"synth", "eval"}));
+  EXPECT_EQ(summary["stages"], nlohmann::json::array({"synth", "eval", "map", "track"}));
   const auto truth = ReadViewPoses(out / "dataset/background/truth.csv");
   ASSERT_FALSE(truth.empty());
   const nlohmann::json readings = summary["figures"]["eval_readings"];
@@ -157,6 +158,17 @@ TEST(Demo, RunsEndToEndAndProducesItsOutputs) {
                               (out / "eval/readings_views.csv").string()});
   ASSERT_EQ(eval.exit_code, 0) << eval.err;
   EXPECT_EQ(nlohmann::json::parse(eval.out), nlohmann::json::parse(Slurp(out / "eval/readings_views.json")));
+  // The map's view poses improve on the camera's readings by far; the tracker poses every live frame.
+  const nlohmann::json map_views = summary["figures"]["eval_map_views"];
+  EXPECT_EQ(map_views["count"], truth.size());
+  EXPECT_LT(map_views["aligned"]["pan_deg"]["max"].get<double>(),
+            0.2 * readings["aligned"]["pan_deg"]["max"].get<double>());
+  const auto track = RunPtzmr({"eval", "--truth", (out / "dataset/live/truth.csv").string(), "--poses",
+                               (out / "poses.csv").string()});
+  ASSERT_EQ(track.exit_code, 0) << track.err;
+  const nlohmann::json track_eval = nlohmann::json::parse(track.out);
+  EXPECT_EQ(track_eval, nlohmann::json::parse(Slurp(out / "eval/track.json")));
+  EXPECT_EQ(track_eval["count"], ReadFramePoses(out / "dataset/live/truth.csv").size());
   // Nothing but the result folder is left beside it (no temporary folders).
   std::size_t entries = 0;
   for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(tmp.path()))

@@ -10,6 +10,10 @@
 #include "ptzmr/eval/pose_eval.h"
 #include "ptzmr/io/atomic_file.h"
 #include "ptzmr/io/dataset.h"
+#include "ptzmr/io/video_source.h"
+#include "ptzmr/map/map_builder.h"
+#include "ptzmr/map/map_file.h"
+#include "ptzmr/tracking/tracker.h"
 #include "ptzmr/synth/builtin_scene.h"
 #include "ptzmr/synth/dataset_synth.h"
 #include "ptzmr/util/error.h"
@@ -138,12 +142,97 @@ void RunEvalReadings(DemoContext& c) {
   c.lines.push_back(line);
 }
 
+// One summary line of an evaluation: aligned errors (CONVENTIONS §6).
+std::string EvalLine(const char* label, const std::string& json_name, const ptzmr::PoseEvaluation& e) {
+  char line[512];
+  std::snprintf(line, sizeof(line),
+                "%-12s eval/%s: over %zu: aligned pan median %.4f max %.4f deg (offset %.3f), tilt median %.4f "
+                "max %.4f deg, focal median %.3f %%",
+                label, json_name.c_str(), e.count, e.aligned.pan_deg.median, e.aligned.pan_deg.max,
+                e.pan_offset_deg, e.aligned.tilt_deg.median, e.aligned.tilt_deg.max,
+                100.0 * e.aligned.focal_rel.median);
+  return line;
+}
+
+void WriteEval(DemoContext& c, const std::string& key, const ptzmr::PoseEvaluation& e) {
+  const std::string json = ptzmr::EvaluationToJson(e);
+  fs::create_directories(c.work_dir / "eval");
+  ptzmr::AtomicWriteText(c.work_dir / "eval" / (key + ".json"), json + "\n");
+  c.figures["eval_" + key] = nlohmann::ordered_json::parse(json);
+}
+
+// `ptzmr map` on the data set's background views; the view poses evaluated against the truth.
+void RunMap(DemoContext& c) {
+  ptzmr::MapBuildOptions options;
+  options.quiet = false;
+  const ptzmr::MapBuildReport report = ptzmr::BuildMap(c.dataset / "background", options);
+  ptzmr::SaveMap(c.work_dir / "scene.map", report.map);
+  ptzmr::Require(cv::imwrite((c.work_dir / "map_panorama.png").string(), report.map.panorama),
+                 "cannot write " + (c.work_dir / "map_panorama.png").string());
+  std::vector<ptzmr::ViewPoseRow> poses;
+  for (const ptzmr::MapView& v : report.map.views)
+    poses.push_back({v.name, v.pose.pan_deg(), v.pose.tilt_deg(), v.pose.focal_px});
+  fs::create_directories(c.work_dir / "eval");
+  ptzmr::WriteViewPoses(c.work_dir / "eval" / "map_views.csv", poses);
+  c.figures["map"] = {{"views_posed", poses.size()},
+                      {"views_left_out", report.dropped_views},
+                      {"keyrays", report.map.keyrays.size()},
+                      {"seconds", report.timings.total_s}};
+  c.lines.push_back("map          scene.map, map_panorama.png (" + std::to_string(poses.size()) + " views, " +
+                    std::to_string(report.map.keyrays.size()) + " key-rays)");
+  if (!report.dropped_views.empty()) {
+    c.lines.push_back("map          " + std::to_string(report.dropped_views.size()) +
+                      " views left out (see demo.json); view poses not evaluated");
+    return;
+  }
+  const ptzmr::PoseEvaluation e =
+      ptzmr::EvaluateViewPoses(ptzmr::ReadViewPoses(c.dataset / "background" / "truth.csv"), poses);
+  WriteEval(c, "map_views", e);
+  c.lines.push_back(EvalLine("map views", "map_views.json", e));
+}
+
+// `ptzmr track` on the live video against the map (prediction from recent motion); evaluated.
+void RunTrack(DemoContext& c) {
+  const ptzmr::PtzMap map = ptzmr::LoadMap(c.work_dir / "scene.map");
+  ptzmr::VideoSourceOptions video_options;
+  video_options.frames_csv = c.dataset / "live" / "frames.csv";
+  video_options.mode = ptzmr::VideoSourceOptions::Mode::kFile;
+  const auto source = ptzmr::VideoSource::Open((c.dataset / "live" / "video.avi").string(), video_options);
+  ptzmr::Tracker tracker(map.keyrays, map.camera, ptzmr::TrackerOptions{});
+  const long long total = source->frame_count();
+  ptzmr::Progress progress("track", total > 0 ? static_cast<std::size_t>(total) : 0);
+  std::vector<ptzmr::FramePoseRow> rows;
+  ptzmr::VideoFrame frame;
+  double track_s = 0.0;
+  while (source->Read(&frame)) {
+    const ptzmr::TrackerFrameResult r = tracker.Track(frame.image, frame.t_s);
+    track_s += r.seconds;
+    rows.push_back({frame.index, frame.t_s, r.pose.pan_deg(), r.pose.tilt_deg(), r.pose.focal_px, r.inliers,
+                    r.status});
+    progress.Advance();
+  }
+  progress.Finish();
+  ptzmr::Require(!rows.empty(), "the demo's live video gave no frame (" + source->end_reason() + ")");
+  ptzmr::WritePoses(c.work_dir / "poses.csv", rows);
+  const ptzmr::PoseEvaluation e =
+      ptzmr::EvaluateFramePoses(ptzmr::ReadFramePoses(c.dataset / "live" / "truth.csv"), rows);
+  WriteEval(c, "track", e);
+  c.figures["track"] = {{"frames", rows.size()},
+                        {"ms_per_frame", 1e3 * track_s / static_cast<double>(rows.size())}};
+  char line[256];
+  std::snprintf(line, sizeof(line), "track        poses.csv (%zu frames, %.1f %% tracked, %.1f ms/frame)",
+                rows.size(), 100.0 * e.status.tracked, 1e3 * track_s / static_cast<double>(rows.size()));
+  c.lines.push_back(line);
+  c.lines.push_back(EvalLine("track", "track.json", e));
+}
+
 std::vector<DemoStage> Stages() {
   return {
       {"synth", "render a data set from the built-in scene", RunSynth},
-      // map, track: not in the library yet (issues 3 and 4).
       {"eval", "camera readings against the truth", RunEvalReadings},
-      // render: not yet (issue 5).
+      {"map", "panorama and key-ray map from the background views", RunMap},
+      {"track", "pose every live frame against the map", RunTrack},
+      // render: not in the demo yet (issue 5).
   };
 }
 
@@ -188,7 +277,7 @@ void Run(const DemoCliOptions& o) {
   for (const std::string& line : c.lines)
     std::printf("  %s\n", line.c_str());
   std::printf("  summary      %s (all figures)\n", kMarker);
-  std::printf("  not yet: map, track, render (their stages join the demo as the library provides them)\n");
+  std::printf("  not yet: render (its stage joins the demo as the library provides it)\n");
 }
 
 void AddDemoCommand(CLI::App& app) {

@@ -25,9 +25,9 @@
 #include <span>
 #include <vector>
 
-namespace ptzmr {
+#include "ptzmr/estimators/robust_loss.h"
 
-enum class RobustLoss { kTrivial, kHuber, kCauchy };
+namespace ptzmr {
 
 struct RefineOptions {
   int max_iterations = 30;

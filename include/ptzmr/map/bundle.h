@@ -13,6 +13,8 @@
 // lengths are optimised as log f, which keeps them positive and makes steps relative.
 #pragma once
 
+#include "ptzmr/estimators/robust_loss.h"
+
 #include "ptzmr/geometry/camera.h"
 
 #include <Eigen/Core>
@@ -31,7 +33,7 @@ struct RayMatch {
   Eigen::Vector2d pixel_b = Eigen::Vector2d::Zero();
 };
 
-enum class RobustLoss { kTrivial, kHuber, kCauchy };
+// RobustLoss: ptzmr/estimators/robust_loss.h
 
 struct BundleOptions {
   bool refine_focal = true;
