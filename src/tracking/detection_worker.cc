@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <ctime>
 #include <numeric>
+#include <opencv2/video/tracking.hpp>
 
 namespace ptzmr::tracking_internal {
 
@@ -28,6 +29,36 @@ void MatchVisible(const KeyRayMap& map, const FeatureSet& features, const PtzPos
     out->strength.push_back(std::abs(features.keypoints[static_cast<std::size_t>(m.query)].response));
     out->rays.push_back(map[static_cast<std::size_t>(id)].ray_in_mount.cast<double>());
     out->ids.push_back(id);
+  }
+}
+
+std::unique_ptr<VocabularyIndex> BuildRelocalizationIndex(const KeyRayMap& map,
+                                                          const TrackerOptions& options) {
+  std::vector<int> ids(map.size());
+  std::iota(ids.begin(), ids.end(), 0);
+  const auto key_strength = [&](int i) {
+    const KeyRay& k = map[static_cast<std::size_t>(i)];
+    return std::make_pair(static_cast<int>(k.num_views), k.response);
+  };
+  if (static_cast<int>(ids.size()) > options.relocalize_max_keyrays) {
+    std::nth_element(ids.begin(), ids.begin() + options.relocalize_max_keyrays, ids.end(),
+                     [&](int a, int b) { return key_strength(a) > key_strength(b); });
+    ids.resize(static_cast<std::size_t>(options.relocalize_max_keyrays));
+    std::sort(ids.begin(), ids.end());
+  }
+  return std::make_unique<VocabularyIndex>(map, ids, options.relocalize_index);
+}
+
+void MatchGlobal(const KeyRayMap& map, const VocabularyIndex& index, const FeatureSet& features,
+                 Correspondences* out) {
+  out->clear();
+  if (features.empty() || map.empty())
+    return;
+  for (const Match& m : index.Query(features.descriptors)) {
+    out->pixels.push_back(features.Pixel(static_cast<std::size_t>(m.query)));
+    out->strength.push_back(std::abs(features.keypoints[static_cast<std::size_t>(m.query)].response));
+    out->rays.push_back(map[static_cast<std::size_t>(m.train)].ray_in_mount.cast<double>());
+    out->ids.push_back(m.train);
   }
 }
 
@@ -151,6 +182,9 @@ DetectionResult DetectionWorker::Detect(const DetectionJob& job) {
   }
   if (!r.ok)
     r.inliers.clear();
+  else
+    cv::buildOpticalFlowPyramid(job.gray, r.pyramid, cv::Size(options_.klt_window_px, options_.klt_window_px),
+                                options_.klt_levels, true);
   r.seconds = ThreadCpuSeconds() - start;
   return r;
 }

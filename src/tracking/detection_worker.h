@@ -3,14 +3,15 @@
 //
 // The detection thread (issue 4: "use the second core"): the tracker hands it a copy of a grey frame and
 // that frame's pose; it runs SIFT, gated matching against the visible key-rays and two-point RANSAC, and
-// hands back the inlier pixels of that frame with their key-rays. The tracker follows them with KLT from
-// that frame into its current one, a few frames later, and adds them to the points it follows; the pose
-// is still solved against the map on every frame.
+// hands back the inlier pixels of that frame with their key-rays and the frame's KLT pyramid. The tracker
+// follows them with KLT from that frame into its current one, a few frames later, and adds them to the points
+// it follows; the pose is still solved against the map on every frame.
 #pragma once
 
 #include "ptzmr/tracking/tracker.h"
 
 #include <condition_variable>
+#include <memory>
 #include <mutex>
 #include <thread>
 
@@ -38,6 +39,13 @@ void MatchVisible(const KeyRayMap& map, const FeatureSet& features, const PtzPos
                   std::vector<int>* visible, std::vector<Eigen::Vector2d>* predicted_px,
                   Correspondences* out);
 
+// Relocalisation: a vocabulary index over the strongest key-rays (at most relocalize_max_keyrays, by
+// views then response), and SIFT features matched against it with no prior (into *out).
+std::unique_ptr<VocabularyIndex> BuildRelocalizationIndex(const KeyRayMap& map,
+                                                          const TrackerOptions& options);
+void MatchGlobal(const KeyRayMap& map, const VocabularyIndex& index, const FeatureSet& features,
+                 Correspondences* out);
+
 // Keeps the correspondences of mask (non-zero), strongest first, at most max_count.
 void KeepInliers(const std::vector<char>& mask, bool by_strength, int max_count, Correspondences* c);
 
@@ -52,9 +60,10 @@ struct DetectionResult {
   long long frame = -1;
   bool ok = false;
   cv::Mat gray;
-  Correspondences inliers; // pixels of the job's frame
-  PtzPose pose;            // the job's pose
-  double seconds = 0.0;    // detection thread CPU time
+  std::vector<cv::Mat> pyramid; // KLT pyramid of gray (built here, off the tracker's thread)
+  Correspondences inliers;      // pixels of the job's frame
+  PtzPose pose;                 // the job's pose
+  double seconds = 0.0;         // detection thread CPU time
 };
 
 class DetectionWorker {

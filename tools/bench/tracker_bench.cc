@@ -59,6 +59,8 @@ struct Row {
   double cpu_ms = 0;        // tracker thread CPU time, whole run
   double detect_ms = 0;     // detection thread time, whole run
   double median_cpu_ms = 0; // tracker thread CPU time of the median frame
+  double p95_cpu_ms = 0;    // ... of the 95th-percentile frame
+  double max_cpu_ms = 0;    // ... of the slowest frame
   int sift_frames = -1;     // SIFT frames on the tracker thread (-1: not counted)
   std::vector<PtzPose> poses;
   std::vector<bool> ok;
@@ -116,6 +118,9 @@ int main(int argc, char** argv) {
   int sift_every = TrackerOptions{}.sift_every_frames, detection_lag = TrackerOptions{}.detection_lag_frames;
   int long_frames = 3000;
   bool baselines = true, sweep = false;
+  std::string dump_path;
+  app.add_option("--dump", dump_path,
+                 "Per-frame CSVs <path>.<row>.csv of the tracker rows (frame, SIFT frame, CPU ms, errors)");
   app.add_flag("--sweep", sweep,
                "Also run ptzmr with other KLT settings (window, points, iterations, "
                "forward-backward)");
@@ -273,12 +278,14 @@ int main(int argc, char** argv) {
     const Clock::time_point t0 = Clock::now();
     const double cpu0 = ThreadCpuSeconds();
     std::vector<double> frame_cpu;
+    std::vector<bool> sift_flags;
     row.sift_frames = 0;
     for (std::size_t i = 0; i < images.size(); ++i) {
       const double c = ThreadCpuSeconds();
       const TrackerFrameResult r = t.Track(images[i], static_cast<double>(i) / 25.0);
       frame_cpu.push_back(1e3 * (ThreadCpuSeconds() - c));
       row.sift_frames += r.sift_frame ? 1 : 0;
+      sift_flags.push_back(r.sift_frame);
       row.poses.push_back(r.pose);
       row.ok.push_back(r.status == PoseStatus::kTracked);
     }
@@ -286,6 +293,18 @@ int main(int argc, char** argv) {
     row.cpu_ms = 1e3 * (ThreadCpuSeconds() - cpu0);
     row.detect_ms = 1e3 * t.DetectionThreadSeconds();
     row.median_cpu_ms = Quantile(frame_cpu, 0.5);
+    row.p95_cpu_ms = Quantile(frame_cpu, 0.95);
+    row.max_cpu_ms = *std::max_element(frame_cpu.begin(), frame_cpu.end());
+    if (!dump_path.empty()) {
+      std::ofstream dump(dump_path + "." + std::to_string(&v - variants.data()) + ".csv");
+      dump << "frame,sift,tracked,cpu_ms,true_focal_px,dpan_deg,dtilt_deg,dfocal_pct\n";
+      for (std::size_t i = 0; i < row.poses.size(); ++i) {
+        dump << i << ',' << (sift_flags[i] ? 1 : 0) << ',' << (row.ok[i] ? 1 : 0) << ',' << frame_cpu[i]
+             << ',' << truth[i].focal_px << ',' << WrapDeg(row.poses[i].pan_deg() - truth[i].pan_deg()) << ','
+             << row.poses[i].tilt_deg() - truth[i].tilt_deg() << ','
+             << 100 * (row.poses[i].focal_px / truth[i].focal_px - 1) << '\n';
+      }
+    }
     if (&v == &variants.front()) {
       const TrackerMemory m = t.Memory();
       std::printf("memory: map %.1f bytes/key-ray (%zu key-rays); tracker: relocalisation index %.1f "
@@ -359,9 +378,10 @@ int main(int argc, char** argv) {
   std::printf(
       "\n%d frames %dx%d (decode %.2f ms/frame, MJPG, reported separately); load average at start: %s\n",
       frames, width, height, decode_ms, load_average.c_str());
-  std::printf("%-36s %9s %9s %8s %9s %8s %9s %10s %11s %11s %11s %11s %10s %8s %8s\n", "method", "ms/frame",
-              "frames/s", "vs (a)", "cpu ms/f", "med cpu", "det ms/f", "cpu vs (a)", "pan med°", "pan p95°",
-              "tilt med°", "tilt p95°", "focal med%", "tracked", "SIFT fr.");
+  std::printf("%-36s %9s %9s %8s %9s %8s %8s %8s %9s %10s %11s %11s %11s %11s %10s %8s %8s\n", "method",
+              "ms/frame", "frames/s", "vs (a)", "cpu ms/f", "med cpu", "p95 cpu", "max cpu", "det ms/f",
+              "cpu vs (a)", "pan med°", "pan p95°", "tilt med°", "tilt p95°", "focal med%", "tracked",
+              "SIFT fr.");
   const double n_images = static_cast<double>(images.size());
   const double a_ms = rows[1].ms / n_images;
   const double a_cpu = rows[1].cpu_ms / n_images;
@@ -381,17 +401,19 @@ int main(int argc, char** argv) {
       d = std::abs(d - offset);
     const double ms = r.ms / n_images;
     std::printf(
-        "%-36s %9.2f %9.1f %7.1fx %9.2f %8.2f %9.2f %9.1fx %11.5f %11.5f %11.5f %11.5f %10.4f %7.1f%% %8d\n",
-        r.name.c_str(), ms, 1e3 / ms, a_ms / ms, r.cpu_ms / n_images, r.median_cpu_ms, r.detect_ms / n_images,
-        a_cpu / (std::max(r.cpu_ms, r.detect_ms) / n_images), Quantile(dpan, 0.5), Quantile(dpan, 0.95),
-        Quantile(dtilt, 0.5), Quantile(dtilt, 0.95), Quantile(dfocal, 0.5),
-        100.0 * ok / static_cast<double>(r.poses.size()), r.sift_frames);
+        "%-36s %9.2f %9.1f %7.1fx %9.2f %8.2f %8.2f %8.2f %9.2f %9.1fx %11.5f %11.5f %11.5f %11.5f %10.4f "
+        "%7.1f%% %8d\n",
+        r.name.c_str(), ms, 1e3 / ms, a_ms / ms, r.cpu_ms / n_images, r.median_cpu_ms, r.p95_cpu_ms,
+        r.max_cpu_ms, r.detect_ms / n_images, a_cpu / (std::max(r.cpu_ms, r.detect_ms) / n_images),
+        Quantile(dpan, 0.5), Quantile(dpan, 0.95), Quantile(dtilt, 0.5), Quantile(dtilt, 0.95),
+        Quantile(dfocal, 0.5), 100.0 * ok / static_cast<double>(r.poses.size()), r.sift_frames);
   }
-  std::printf("ms/frame: wall time of the run per frame (decode excluded; ptzmr waits for a detection due "
-              "at its frame, so this is the file-mode rate); cpu ms/f: the tracker thread's CPU time (med "
-              "cpu: of the median frame); det "
-              "ms/f: the detection thread's; cpu vs (a): (a)'s CPU time over the busier thread's (the rate "
-              "with two free cores, whatever the load); SIFT fr.: SIFT frames on the tracker thread\n");
+  std::printf(
+      "ms/frame: wall time of the run per frame (decode excluded; ptzmr waits for a detection due "
+      "at its frame, so this is the file-mode rate); cpu ms/f: the tracker thread's mean CPU time per "
+      "frame (med, p95, max cpu: of the median, 95th-percentile and slowest frame); det "
+      "ms/f: the detection thread's; cpu vs (a): (a)'s CPU time over the busier thread's (the rate "
+      "with two free cores, whatever the load); SIFT fr.: SIFT frames on the tracker thread\n");
 
   // Memory over a long run: the sequence forth and back, repeated (continuous motion), RSS before/after.
   if (long_frames > 0) {

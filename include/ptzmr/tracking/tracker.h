@@ -4,17 +4,20 @@
 // Per frame:
 //  1. predict the pose: the motion model from the commands (motion_model.h) anchored at the last
 //     tracked pose; without commands, constant velocity from the last two tracked poses;
-//  2. KLT frames (the fast path): the previous frame's inlier features, each carrying its key-ray, are
-//     followed with pyramidal Lucas–Kanade (one pyramid per frame, kept for the next; forward–backward
-//     checked, started at the key-ray's projection at the predicted pose); the pose is solved from these
-//     pixel ↔ key-ray pairs, i.e. against the map every frame, so it cannot drift far;
+//  2. KLT frames (the fast path): the last detection's inliers (the anchor set), each carrying its
+//     key-ray, are followed with pyramidal Lucas–Kanade from THEIR OWN frame straight into this one (no
+//     frame-to-frame chain, so no drift; across a zoom the anchor frame is first warped by the
+//     predicted scale change, as LK follows translation only), and the previous frame's other inliers
+//     frame to frame (point_follower.h); forward–backward checked, started at the key-ray's projection
+//     at the predicted pose. The pose is solved from these pixel ↔ key-ray pairs, i.e. against the map
+//     every frame, so it cannot drift far;
 //  3. detections: SIFT on a frame, key-rays visible from its pose plus a margin, spatially gated
-//     ratio-test matching, RANSAC. On a schedule (sift_every_frames) or when the followed points thin
-//     out, they run on the detection thread (the second core; detection_worker.h): its inliers become
-//     the anchor set, followed from their own frame's pyramid straight into each later frame (no
-//     frame-to-frame chain, so no drift) until the next detection. SIFT frames on the tracker's thread
-//     only when KLT fails, after a failure, or after a zoom of klt_max_scale_change (LK follows
-//     translation only, so its positions drift across a zoom);
+//     ratio-test matching, RANSAC. On a schedule (sift_every_frames), when the followed points thin
+//     out, or after a zoom of klt_max_scale_change, they run on the detection thread (the second core;
+//     detection_worker.h): its inliers become the next anchor set. SIFT frames on the tracker's thread
+//     only when nothing else can pose the frame (nothing followed, or the followed points give no
+//     pose: the first frame, after a bad frame or a gap, when lost), or without the detection thread;
+//     their inliers become the anchor set too;
 //  4. solve: two-point RANSAC and LM refinement (estimators layer, EstimatePtzPose);
 //  5. status (CONVENTIONS §4): `tracked` when the solve has at least min_inliers inliers; otherwise
 //     `predicted` (the prediction) for up to lost_after_frames frames, then `lost`. While lost, or with
@@ -65,9 +68,12 @@ struct TrackerOptions {
   int klt_iterations = 30;          // LK iterations per level (stop earlier at 0.01 px steps)
   bool klt_forward_backward = true; // follow back and drop points that do not return
   double klt_max_fb_error_px = 0.5; // forward–backward consistency
-  // LK follows translation only, so across a zoom its positions drift: a SIFT frame once the focal
-  // length has changed by this much (|ln f ratio|) since the last one; anchors older than that go.
+  // LK follows translation only: across a zoom the anchor frame is warped by the predicted scale
+  // change (point_follower.h). A detection is asked of the detection thread once the focal length has
+  // changed by klt_max_scale_change (|ln f ratio|) since the anchors' frame; anchors go beyond
+  // klt_max_anchor_scale.
   double klt_max_scale_change = 0.1;
+  double klt_max_anchor_scale = 0.4;
   // KLT follows only between frames this close in time: across a longer gap (a stream that stopped
   // and came back, a paused file) the view may have jumped, and LK on a repetitive scene can lock onto
   // a consistent but wrong shift. The next frame is then a SIFT frame.

@@ -1,0 +1,202 @@
+#include "point_follower.h"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+namespace ptzmr::tracking_internal {
+
+namespace {
+// Below this |ln s| the anchor frame is used unwarped: over a 15 px window a 1 % scale change moves the
+// window's edge by 0.07 px, well inside what translation-only LK absorbs.
+constexpr double kMinWarpLogScale = 0.01;
+
+std::size_t MatBytes(const cv::Mat& a) {
+  return a.empty() ? 0 : static_cast<std::size_t>(a.dataend - a.datastart);
+}
+std::size_t PyramidBytes(const std::vector<cv::Mat>& pyramid) {
+  std::size_t n = 0;
+  for (const cv::Mat& level : pyramid)
+    n += MatBytes(level);
+  return n;
+}
+} // namespace
+
+void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::vector<cv::Mat>* out) {
+  cv::buildOpticalFlowPyramid(gray, *out, cv::Size(options.klt_window_px, options.klt_window_px),
+                              options.klt_levels, true);
+}
+
+void PointFollower::Reset() {
+  prev_pyramid_.clear();
+  anchor_px_.clear();
+  anchor_ids_.clear();
+  track_px_.clear();
+  track_ids_.clear();
+  warped_scale_ = 0.0;
+}
+
+void PointFollower::BeginFrame(const cv::Mat& gray) {
+  BuildKltPyramid(gray, options_, &pyramid_);
+}
+
+void PointFollower::EndFrame(bool keep) {
+  if (keep) {
+    std::swap(prev_pyramid_, pyramid_);
+  } else {
+    prev_pyramid_.clear();
+    track_px_.clear();
+    track_ids_.clear();
+  }
+}
+
+void PointFollower::SetAnchors(cv::Mat gray, std::vector<cv::Mat> pyramid, const Correspondences& inliers,
+                               const PtzPose& pose) {
+  anchor_gray_ = std::move(gray);
+  anchor_pyramid_ = std::move(pyramid);
+  anchor_pose_ = pose;
+  warped_scale_ = 0.0;
+  anchor_px_.clear();
+  for (const Eigen::Vector2d& p : inliers.pixels)
+    anchor_px_.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+  anchor_ids_ = inliers.ids;
+}
+
+void PointFollower::SetAnchorsFromCurrent(const cv::Mat& gray, const Correspondences& inliers,
+                                          const PtzPose& pose) {
+  // Deep copies: the current pyramid's buffers are reused by the next frames.
+  std::vector<cv::Mat> pyramid(pyramid_.size());
+  for (std::size_t i = 0; i < pyramid_.size(); ++i)
+    pyramid[i] = pyramid_[i].clone();
+  SetAnchors(gray.clone(), std::move(pyramid), inliers, pose);
+}
+
+void PointFollower::SetTracks(const Correspondences& inliers) {
+  track_px_.clear();
+  for (const Eigen::Vector2d& p : inliers.pixels)
+    track_px_.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+  track_ids_ = inliers.ids;
+}
+
+const std::vector<cv::Mat>& PointFollower::WarpedAnchors(double s, const CameraIntrinsics& intrinsics) {
+  if (warped_scale_ > 0.0 && std::abs(std::log(s / warped_scale_)) < kMinWarpLogScale)
+    return warped_pyramid_;
+  const cv::Matx23d m(s, 0.0, (1.0 - s) * intrinsics.cx, 0.0, s, (1.0 - s) * intrinsics.cy);
+  cv::warpAffine(anchor_gray_, warped_gray_, m, anchor_gray_.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  BuildKltPyramid(warped_gray_, options_, &warped_pyramid_);
+  warped_scale_ = s;
+  return warped_pyramid_;
+}
+
+void PointFollower::Follow(const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
+                           Correspondences* out) {
+  anchor_found_.clear();
+  if (!anchor_px_.empty()) {
+    const double s = prediction ? prediction->focal_px / anchor_pose_.focal_px : 1.0;
+    if (std::abs(std::log(s)) > options_.klt_max_anchor_scale) {
+      anchor_px_.clear(); // far into a zoom: the detection's SIFT scales no longer fit; wait for the next
+      anchor_ids_.clear();
+    }
+  }
+  if (!anchor_px_.empty()) {
+    const double s = prediction ? prediction->focal_px / anchor_pose_.focal_px : 1.0;
+    const bool warp = std::abs(std::log(s)) >= kMinWarpLogScale && !anchor_gray_.empty();
+    const std::vector<cv::Mat>& from = warp ? WarpedAnchors(s, intrinsics) : anchor_pyramid_;
+    const double ws = warp ? warped_scale_ : 1.0;
+    from_px_.resize(anchor_px_.size());
+    for (std::size_t i = 0; i < anchor_px_.size(); ++i) {
+      from_px_[i] = cv::Point2f(
+          static_cast<float>(intrinsics.cx + ws * (static_cast<double>(anchor_px_[i].x) - intrinsics.cx)),
+          static_cast<float>(intrinsics.cy + ws * (static_cast<double>(anchor_px_[i].y) - intrinsics.cy)));
+    }
+    FollowKlt(from, from_px_, anchor_ids_, prediction, intrinsics, out, &kept_);
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < anchor_px_.size(); ++i) {
+      if (!kept_[i])
+        continue;
+      anchor_found_.push_back(anchor_ids_[i]);
+      anchor_px_[n] = anchor_px_[i];
+      anchor_ids_[n++] = anchor_ids_[i];
+    }
+    anchor_px_.resize(n);
+    anchor_ids_.resize(n);
+  }
+  // Frame to frame only for the points the anchors did not give (LK is the costly part).
+  std::sort(anchor_found_.begin(), anchor_found_.end());
+  chain_px_.clear();
+  chain_ids_.clear();
+  for (std::size_t i = 0; i < track_px_.size(); ++i) {
+    if (!std::binary_search(anchor_found_.begin(), anchor_found_.end(), track_ids_[i])) {
+      chain_px_.push_back(track_px_[i]);
+      chain_ids_.push_back(track_ids_[i]);
+    }
+  }
+  FollowKlt(prev_pyramid_, chain_px_, chain_ids_, prediction, intrinsics, out, &kept_);
+}
+
+void PointFollower::FollowKlt(const std::vector<cv::Mat>& from_pyramid,
+                              const std::vector<cv::Point2f>& from_px, const std::vector<int>& ids,
+                              const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
+                              Correspondences* out, std::vector<char>* kept_mask) {
+  kept_mask->assign(from_px.size(), 0);
+  if (from_pyramid.empty() || from_px.empty() || pyramid_.empty())
+    return;
+  next_.assign(from_px.begin(), from_px.end());
+  if (prediction) {
+    for (std::size_t i = 0; i < from_px.size(); ++i) {
+      const Projection p = ProjectRayInMount(
+          map_[static_cast<std::size_t>(ids[i])].ray_in_mount.cast<double>(), *prediction, intrinsics);
+      if (p.in_front && std::isfinite(p.pixel.x()) && std::isfinite(p.pixel.y()))
+        next_[i] = cv::Point2f(static_cast<float>(p.pixel.x()), static_cast<float>(p.pixel.y()));
+    }
+  }
+  const cv::Size window(options_.klt_window_px, options_.klt_window_px);
+  const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.klt_iterations,
+                                  0.01);
+  try {
+    cv::calcOpticalFlowPyrLK(from_pyramid, pyramid_, from_px, next_, status_, error_, window,
+                             options_.klt_levels, criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
+    if (options_.klt_forward_backward) {
+      back_.assign(from_px.begin(), from_px.end());
+      cv::calcOpticalFlowPyrLK(pyramid_, from_pyramid, next_, back_, back_status_, error_, window,
+                               options_.klt_levels, criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
+    }
+  } catch (const cv::Exception&) {
+    return; // nothing followed: the tracker falls back to a detection
+  }
+  const double max_fb2 = options_.klt_max_fb_error_px * options_.klt_max_fb_error_px;
+  for (std::size_t i = 0; i < from_px.size(); ++i) {
+    if (!status_[i])
+      continue;
+    if (options_.klt_forward_backward) {
+      const cv::Point2f d = back_[i] - from_px[i];
+      if (!back_status_[i] || static_cast<double>(d.dot(d)) > max_fb2)
+        continue;
+    }
+    const Eigen::Vector2d p(next_[i].x, next_[i].y);
+    if (!intrinsics.Contains(p))
+      continue;
+    (*kept_mask)[i] = 1;
+    out->pixels.push_back(p);
+    out->rays.push_back(map_[static_cast<std::size_t>(ids[i])].ray_in_mount.cast<double>());
+    out->ids.push_back(ids[i]);
+    out->strength.push_back(0.0f);
+  }
+}
+
+std::size_t PointFollower::FrameBufferBytes() const {
+  return PyramidBytes(pyramid_) + PyramidBytes(prev_pyramid_) + PyramidBytes(anchor_pyramid_) +
+         PyramidBytes(warped_pyramid_) + MatBytes(anchor_gray_) + MatBytes(warped_gray_);
+}
+
+std::size_t PointFollower::OtherBytes() const {
+  return (anchor_px_.capacity() + track_px_.capacity() + from_px_.capacity() + next_.capacity() +
+          back_.capacity() + chain_px_.capacity()) *
+             sizeof(cv::Point2f) +
+         (anchor_ids_.capacity() + track_ids_.capacity() + anchor_found_.capacity() + chain_ids_.capacity()) *
+             sizeof(int) +
+         kept_.capacity() + status_.capacity() + back_status_.capacity() + error_.capacity() * sizeof(float);
+}
+
+} // namespace ptzmr::tracking_internal

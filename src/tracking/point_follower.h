@@ -1,0 +1,89 @@
+// Tracker internals: following features with pyramidal Lucas–Kanade (Bouguet 2000) between detections.
+//
+// Two sources of followed points, each keeping its key-ray:
+//  - the anchor set: the inliers of the last detection (SIFT on the detection thread, or a SIFT frame on
+//    the tracker's thread), followed from THEIR OWN frame straight into each later frame, so they do
+//    not drift (no frame-to-frame chain). LK follows translation only, so across a zoom the anchor
+//    frame is first warped by the predicted scale change about the principal point (focal ratio
+//    f_pred / f_anchor: a pure zoom maps p ↦ c + s (p − c)); the residual motion LK must find is then
+//    the prediction's error plus the small rotation-induced change of the local affine;
+//  - the chain: the previous frame's inliers that the anchors did not give (anchors lost on the way, an
+//    older anchor set's points), followed frame to frame.
+// Each point is started at its key-ray's projection at the predicted pose and forward–backward checked.
+#pragma once
+
+#include "detection_worker.h"
+
+#include <opencv2/core.hpp>
+#include <optional>
+#include <vector>
+
+namespace ptzmr::tracking_internal {
+
+// A pyramid as cv::buildOpticalFlowPyramid makes it (levels with derivatives) for this window.
+void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::vector<cv::Mat>* out);
+
+class PointFollower {
+public:
+  PointFollower(const KeyRayMap& map, const TrackerOptions& options) : map_(map), options_(options) {}
+
+  // Forgets every followed point and pyramid (a gap in time, a bad frame, a new frame size).
+  void Reset();
+  // Builds the current frame's pyramid (call once per frame before Follow).
+  void BeginFrame(const cv::Mat& gray);
+  // The end of a frame: its pyramid becomes the previous one (keep), or nothing is chained from it.
+  void EndFrame(bool keep);
+
+  // A new anchor set: inlier pixels of the frame of (gray, pyramid) seen at pose; replaces the old one.
+  void SetAnchors(cv::Mat gray, std::vector<cv::Mat> pyramid, const Correspondences& inliers,
+                  const PtzPose& pose);
+  // The same for inliers of the current frame (a SIFT frame on the tracker's thread).
+  void SetAnchorsFromCurrent(const cv::Mat& gray, const Correspondences& inliers, const PtzPose& pose);
+  // The points followed frame to frame from this frame on: the current solve's inliers.
+  void SetTracks(const Correspondences& inliers);
+
+  // Anchors, then chained points not among them, followed into the current frame (appended to *out).
+  // Anchors that fail are dropped for good; an anchor set older than klt_max_anchor_scale goes.
+  void Follow(const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
+              Correspondences* out);
+
+  bool empty() const { return anchor_px_.empty() && track_px_.empty(); }
+  std::size_t num_tracks() const { return track_px_.size(); }
+  double anchor_focal_px() const { return anchor_px_.empty() ? 0.0 : anchor_pose_.focal_px; }
+  std::size_t FrameBufferBytes() const;
+  std::size_t OtherBytes() const;
+
+private:
+  // Follows from_px (of from_pyramid; start guesses start_px in the current frame) into the current
+  // pyramid; appends survivors to *out, marks them in kept_mask.
+  void FollowKlt(const std::vector<cv::Mat>& from_pyramid, const std::vector<cv::Point2f>& from_px,
+                 const std::vector<int>& ids, const std::optional<PtzPose>& prediction,
+                 const CameraIntrinsics& intrinsics, Correspondences* out, std::vector<char>* kept_mask);
+  // The anchor pyramid warped by scale s about (cx, cy) (cached while s stays within 1 %).
+  const std::vector<cv::Mat>& WarpedAnchors(double s, const CameraIntrinsics& intrinsics);
+
+  const KeyRayMap& map_;
+  TrackerOptions options_;
+
+  std::vector<cv::Mat> pyramid_, prev_pyramid_;
+  // Anchor set: the detection's frame, its pyramid, its pose, and the pyramid warped to the last scale.
+  cv::Mat anchor_gray_, warped_gray_;
+  std::vector<cv::Mat> anchor_pyramid_, warped_pyramid_;
+  double warped_scale_ = 0.0; // 0: no warped pyramid
+  PtzPose anchor_pose_;
+  std::vector<cv::Point2f> anchor_px_;
+  std::vector<int> anchor_ids_;
+  // Chain: the previous frame's inliers.
+  std::vector<cv::Point2f> track_px_;
+  std::vector<int> track_ids_;
+
+  // Buffers reused per frame.
+  std::vector<int> anchor_found_;
+  std::vector<char> kept_;
+  std::vector<cv::Point2f> from_px_, next_, back_, chain_px_;
+  std::vector<int> chain_ids_;
+  std::vector<uchar> status_, back_status_;
+  std::vector<float> error_;
+};
+
+} // namespace ptzmr::tracking_internal
