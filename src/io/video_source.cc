@@ -48,6 +48,24 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
+// Waits on `changed` until `done()` or timeout_s, waking every 0.1 s to look at `cancel` (a signal
+// handler cannot notify a condition variable). True if done() holds at the end.
+template <typename Done>
+bool WaitCancellable(std::condition_variable& changed, std::unique_lock<std::mutex>& lock, double timeout_s,
+                     const std::atomic<bool>* cancel, Done done) {
+  const Clock::time_point end =
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout_s));
+  while (!done()) {
+    if (cancel != nullptr && *cancel)
+      return false;
+    const Clock::time_point now = Clock::now();
+    if (now >= end)
+      return false;
+    changed.wait_until(lock, std::min(end, now + std::chrono::milliseconds(100)));
+  }
+  return true;
+}
+
 bool IsInteger(const std::string& s) {
   return !s.empty() &&
          std::all_of(s.begin(), s.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
@@ -398,8 +416,10 @@ public:
 
   ~LiveVideoSource() override {
     Abandon();
+    // After an interruption the user waits: a backend stuck in open() or read() is detached sooner.
+    const double join_s = Cancelled() ? 1.0 : options_.read_timeout_s + options_.open_timeout_s + 1.0;
     for (auto& worker : graveyard_)
-      worker->JoinFor(options_.read_timeout_s + options_.open_timeout_s + 1.0);
+      worker->JoinFor(join_s);
   }
 
   bool Read(VideoFrame* frame) override {
@@ -409,6 +429,8 @@ public:
       std::string why;
       if (TakeNewest(frame, &why))
         return true;
+      if (Cancelled())
+        end_reason_ = "interrupted";
       if (!end_reason_.empty() || !Reconnect(why))
         return false;
     }
@@ -429,8 +451,8 @@ private:
   bool TakeNewest(VideoFrame* frame, std::string* why) {
     LiveWorker& w = *worker_;
     std::unique_lock<std::mutex> lock(w.mutex);
-    const auto timeout = std::chrono::duration<double>(options_.read_timeout_s);
-    const bool ready = w.changed.wait_for(lock, timeout, [&] { return !w.queue.empty() || w.failed; });
+    const bool ready = WaitCancellable(w.changed, lock, options_.read_timeout_s, options_.cancel,
+                                       [&] { return !w.queue.empty() || w.failed; });
     if (w.queue.empty()) {
       // A finite input read to its end (file mode over HTTP) is finished, not lost.
       if (!live() && w.failed && w.frame_count > 0 && w.arrived >= w.frame_count) {
@@ -459,6 +481,8 @@ private:
     return true;
   }
 
+  bool Cancelled() const { return options_.cancel != nullptr && *options_.cancel; }
+
   bool Connect(std::string* why) {
     auto worker = std::make_shared<LiveWorker>();
     worker->capacity = capacity_;
@@ -470,12 +494,11 @@ private:
     worker_ = worker;
     delivered_on_worker_ = 0;
     std::unique_lock<std::mutex> lock(worker->mutex);
-    const auto timeout = std::chrono::duration<double>(options_.open_timeout_s + 1.0);
-    const bool done =
-        worker->changed.wait_for(lock, timeout, [&] { return worker->opened || worker->failed; });
+    const bool done = WaitCancellable(worker->changed, lock, options_.open_timeout_s + 1.0, options_.cancel,
+                                      [&] { return worker->opened || worker->failed; });
     if (done && worker->opened) // (it may have read a short input to its end already)
       return true;
-    *why = done ? worker->failure : "timed out opening";
+    *why = done ? worker->failure : Cancelled() ? "interrupted" : "timed out opening";
     lock.unlock();
     Abandon();
     return false;
@@ -516,20 +539,29 @@ private:
         std::fprintf(stderr, "ptzmr: %s lost (%s); reconnecting in %.1f s (attempt %d/%d)\n", input_.c_str(),
                      why.c_str(), backoff, attempt, options_.max_reconnects);
       }
-      std::this_thread::sleep_for(std::chrono::duration<double>(backoff));
+      // The backoff in 0.1 s steps, so that an interruption is seen at once.
+      const Clock::time_point wake =
+          Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(backoff));
+      while (!Cancelled() && Clock::now() < wake)
+        std::this_thread::sleep_for(
+            std::min<Clock::duration>(wake - Clock::now(), std::chrono::milliseconds(100)));
       backoff = std::min(backoff * 2.0, options_.max_backoff_s);
       std::string failure;
+      if (Cancelled())
+        break;
       if (Connect(&failure)) {
         stats_.reconnects++;
         if (!options_.quiet)
           std::fprintf(stderr, "ptzmr: %s reconnected\n", input_.c_str());
         return true;
       }
-      stats_.failed_reconnects++;
+      if (!Cancelled())
+        stats_.failed_reconnects++;
     }
-    end_reason_ = "stream lost: " + why + " (gave up after " + std::to_string(options_.max_reconnects) +
-                  " reconnection attempts)";
-    if (!options_.quiet)
+    end_reason_ = Cancelled() ? "interrupted"
+                              : "stream lost: " + why + " (gave up after " +
+                                    std::to_string(options_.max_reconnects) + " reconnection attempts)";
+    if (!options_.quiet && !Cancelled())
       std::fprintf(stderr, "ptzmr: %s: %s\n", input_.c_str(), end_reason_.c_str());
     // Keep a worker to answer frame_size().
     worker_ = std::make_shared<LiveWorker>();

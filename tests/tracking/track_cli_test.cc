@@ -1,13 +1,14 @@
 // `ptzmr track` on a live RTSP stream served on 127.0.0.1 by Debian's GStreamer RTSP server (python3-gi,
 // the same server as tests/io/video_source_test.cc, here fed with rendered frames of the built-in
 // scene): poses come out `tracked` and accurate; a stream killed midway and restarted is reconnected
-// to and tracked again.
+// to and tracked again; Ctrl-C during a reconnection ends the run at once.
 //
 // The stream loops a palindrome of a slow move (forward then backward, so the loop is seamless) at
 // 25 frames/s, H.264 at 640 × 360. Live mode drops frames when behind, so stream frames do not map to
 // rendered frames by number: each tracked pose is compared with the nearest pose of the rendered move
-// (the move advances ≈ 0.2° pan per frame, so the nearest one is the true one for any error below
-// 0.1°).
+// in pan, tilt and focal length together (the move advances ≈ 0.2° pan per frame, so the nearest one
+// is the true one for any error below 0.1°; nearest by pan alone would report a pan error as tilt and
+// focal errors: the issue-4 flake's "1.2° tilt, 6 % focal" was a pose 4.5° off in pan).
 #include "ptzmr/features/sift.h"
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/io/dataset.h"
@@ -18,6 +19,7 @@
 #include "testing/exact_view_map.h"
 #include "testing/testing.h"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -40,6 +42,10 @@ using ptzmr::testing::TempDir;
 namespace fs = std::filesystem;
 
 constexpr int kWidth = 640, kHeight = 360, kMoveFrames = 60;
+// The still view streamed before the cut in the reconnection test: the move's frame 28 (−0.3° pan).
+// The restarted stream begins at the move's frame 0 (−6° pan): the facade's windows repeat every
+// ≈ 4.5° of pan, so around the old pose the new view's windows meet their neighbours' key-rays.
+constexpr int kStillFrame = 28;
 
 // A child process (argv[0] a full path), killed by its pid when the object goes. stdout goes to a pipe
 // (FirstLine) or a file, stderr to a file or /dev/null.
@@ -71,7 +77,7 @@ loop.run()
 
 struct StreamScene {
   TempDir dir;
-  fs::path map, frames, script;
+  fs::path map, frames, still, script;
   std::vector<PtzPose> move; // the rendered poses
 };
 
@@ -91,6 +97,8 @@ void MakeStreamScene(StreamScene* s) {
     const double u = static_cast<double>(i) / (kMoveFrames - 1);
     s->move.push_back(PtzPose::FromDegrees(-6.0 + 12.0 * u, -7.0 + 3.0 * u, 600.0 + 80.0 * u));
   }
+  s->still = s->dir / "still";
+  fs::create_directories(s->still);
   for (int k = 0; k < 2 * kMoveFrames; ++k) {
     const int i = k < kMoveFrames ? k : 2 * kMoveFrames - 1 - k;
     char name[32];
@@ -99,13 +107,22 @@ void MakeStreamScene(StreamScene* s) {
                 RenderView(panorama, s->move[static_cast<std::size_t>(i)], camera),
                 {cv::IMWRITE_JPEG_QUALITY, 95});
   }
+  for (int k = 0; k < 10; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "f%05d.jpg", k);
+    fs::copy_file(s->frames / "f00028.jpg", s->still / name);
+  }
+  static_assert(kStillFrame == 28);
   s->script = s->dir / "rtsp_server.py";
   std::ofstream(s->script) << kRtspServer;
 }
 
-std::unique_ptr<ChildProcess> StartServer(const StreamScene& s, int port, int* bound_port) {
-  auto server = std::make_unique<ChildProcess>(std::vector<std::string>{
-      "/usr/bin/python3", s.script.string(), std::to_string(port), s.frames.string(), "40"});
+// Serves `frames` (the move by default) on `port` (0: any free one).
+std::unique_ptr<ChildProcess> StartServer(const StreamScene& s, int port, int* bound_port,
+                                          const fs::path& frames = {}) {
+  auto server = std::make_unique<ChildProcess>(
+      std::vector<std::string>{"/usr/bin/python3", s.script.string(), std::to_string(port),
+                               (frames.empty() ? s.frames : frames).string(), "40"});
   const std::string line = server->FirstLine(15.0);
   *bound_port = line.empty() ? 0 : std::atoi(line.c_str());
   return server;
@@ -116,7 +133,7 @@ std::unique_ptr<ChildProcess> StartTrack(const StreamScene& s, int port, const f
   return std::make_unique<ChildProcess>(
       std::vector<std::string>{ptzmr::testing::PtzmrBinary().string(), "-q", "track", "--map", s.map.string(),
                                "--video", "rtsp://127.0.0.1:" + std::to_string(port) + "/live", "--out",
-                               poses.string(), "--read-timeout", "1.5", "--max-reconnects", "8"},
+                               poses.string(), "--read-timeout", "1.5", "--max-reconnects", "8", "--jsonl"},
       s.dir / "stdout.txt", err);
 }
 
@@ -127,10 +144,44 @@ std::string Slurp(const fs::path& p) {
   return text.str();
 }
 
+// Waits (at most timeout_s) until ptzmr track has printed `count` tracked rows on stdout (--jsonl), so
+// that a test cuts the stream once the tracker holds a pose, however slow its start on a loaded machine.
+bool WaitForTrackedRows(const fs::path& jsonl, int count, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < end) {
+    const std::string text = Slurp(jsonl);
+    int n = 0;
+    for (std::size_t at = text.find("\"tracked\""); at != std::string::npos;
+         at = text.find("\"tracked\"", at + 1))
+      ++n;
+    if (n >= count)
+      return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return false;
+}
+
 struct StreamErrors {
   std::vector<double> pan, tilt, focal; // |error| of each tracked row against the nearest move pose
   int tracked = 0;
 };
+
+// |pan|, |tilt| (degrees) and |focal ratio − 1| of a row against a pose.
+Eigen::Vector3d RowError(const FramePoseRow& r, const PtzPose& p) {
+  return {std::abs(WrapDeg(r.pan_deg - p.pan_deg())), std::abs(r.tilt_deg - p.tilt_deg()),
+          std::abs(r.focal_px / p.focal_px - 1.0)};
+}
+
+// The move pose nearest to a row in pan, tilt and focal length together (1 % of focal length counted
+// as 1°), so that an error in one of them is not hidden by picking another pose for it.
+const PtzPose& NearestMovePose(const FramePoseRow& r, const std::vector<PtzPose>& move) {
+  const auto distance = [&](const PtzPose& p) {
+    const Eigen::Vector3d e = RowError(r, p);
+    return e.x() + e.y() + 100.0 * e.z();
+  };
+  return *std::min_element(move.begin(), move.end(),
+                           [&](const PtzPose& a, const PtzPose& b) { return distance(a) < distance(b); });
+}
 
 StreamErrors CompareWithMove(const std::vector<FramePoseRow>& rows, const std::vector<PtzPose>& move) {
   StreamErrors e;
@@ -138,14 +189,10 @@ StreamErrors CompareWithMove(const std::vector<FramePoseRow>& rows, const std::v
     if (r.status != PoseStatus::kTracked)
       continue;
     ++e.tracked;
-    const PtzPose* nearest = &move.front();
-    for (const PtzPose& p : move) {
-      if (std::abs(p.pan_deg() - r.pan_deg) < std::abs(nearest->pan_deg() - r.pan_deg))
-        nearest = &p;
-    }
-    e.pan.push_back(std::abs(WrapDeg(r.pan_deg - nearest->pan_deg())));
-    e.tilt.push_back(std::abs(r.tilt_deg - nearest->tilt_deg()));
-    e.focal.push_back(std::abs(r.focal_px / nearest->focal_px - 1.0));
+    const Eigen::Vector3d error = RowError(r, NearestMovePose(r, move));
+    e.pan.push_back(error.x());
+    e.tilt.push_back(error.y());
+    e.focal.push_back(error.z());
   }
   return e;
 }
@@ -210,13 +257,29 @@ TEST_F(TrackRtsp, PosesALiveStreamAsTracked) {
   ExpectAccurate(e, "live stream");
 }
 
+// The rows after the reconnection: those after the longest pause in time (the server is down for a
+// second, and the restarted stream's frames continue the numbering without a gap).
+std::vector<FramePoseRow> RowsAfterTheCut(const std::vector<FramePoseRow>& rows, double* pause_s) {
+  std::size_t cut = 1;
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    if (rows[i].t_s - rows[i - 1].t_s > rows[cut].t_s - rows[cut - 1].t_s)
+      cut = i;
+  }
+  *pause_s = rows.size() > 1 ? rows[cut].t_s - rows[cut - 1].t_s : 0.0;
+  return {rows.begin() + static_cast<std::ptrdiff_t>(std::min(cut, rows.size())), rows.end()};
+}
+
+// Before the cut the stream shows one still view; the restarted stream begins one window period of the
+// facade away from it (kStillFrame). The first tracked row after the reconnection must be that new
+// view, not the old pose's neighbourhood matched to the neighbouring windows (issue 4's flake: before
+// the fix every run of this test gave that row 4.46° off in pan with 20 inliers).
 TEST_F(TrackRtsp, ReconnectsAfterTheStreamIsKilledAndTracksAgain) {
   int port = 0;
-  auto server = StartServer(scene_, 0, &port);
+  auto server = StartServer(scene_, 0, &port, scene_.still);
   ASSERT_GT(port, 0);
   const fs::path poses = scene_.dir / "poses.csv", err = scene_.dir / "stderr.txt";
   auto track = StartTrack(scene_, port, poses, err);
-  std::this_thread::sleep_for(std::chrono::seconds(3));
+  ASSERT_TRUE(WaitForTrackedRows(scene_.dir / "stdout.txt", 5, 30.0)) << Slurp(err);
   server->Kill(); // midway: the tracker sees the stream stop
   std::this_thread::sleep_for(std::chrono::seconds(1));
   int again = 0;
@@ -229,16 +292,71 @@ TEST_F(TrackRtsp, ReconnectsAfterTheStreamIsKilledAndTracksAgain) {
   ASSERT_TRUE(fs::exists(poses)) << log;
   const std::vector<FramePoseRow> rows = ReadFramePoses(poses);
   ASSERT_GE(rows.size(), 60u) << log;
-  // The last 40 rows come from the restarted stream (≥ 2 s of it at 25 frames/s, fewer rows than
-  // frames when frames were dropped): most are tracked, and so is the stream's end.
-  const std::vector<FramePoseRow> after(rows.end() - 40, rows.end());
+  for (std::size_t i = 1; i < rows.size(); ++i)
+    EXPECT_EQ(rows[i].frame, rows[i - 1].frame + 1);
+
+  double pause_s = 0.0;
+  const std::vector<FramePoseRow> after = RowsAfterTheCut(rows, &pause_s);
+  EXPECT_GE(pause_s, 0.9) << "no pause in time where the server was down\n" << log;
+  const std::vector<FramePoseRow> before(rows.begin(),
+                                         rows.end() - static_cast<std::ptrdiff_t>(after.size()));
+  const PtzPose& still = scene_.move[kStillFrame];
+  int still_tracked = 0;
+  for (const FramePoseRow& r : before) {
+    if (r.status != PoseStatus::kTracked)
+      continue;
+    ++still_tracked;
+    const Eigen::Vector3d e = RowError(r, still);
+    EXPECT_LT(std::max(e.x(), e.y()), 0.03) << "frame " << r.frame;
+  }
+  EXPECT_GE(still_tracked, 5) << log;
+
+  // The restarted stream's first frames are the move's first ones: the first tracked row is near its start.
+  const auto first = std::find_if(after.begin(), after.end(),
+                                  [](const FramePoseRow& r) { return r.status == PoseStatus::kTracked; });
+  ASSERT_NE(first, after.end()) << log;
+  const Eigen::Vector3d first_error = RowError(*first, NearestMovePose(*first, scene_.move));
+  std::printf("first tracked row after the reconnection (frame %lld, %d inliers): pan %.2f°, error pan %.4f° "
+              "tilt %.4f° focal %.3f %%\n",
+              first->frame, first->inliers, first->pan_deg, first_error.x(), first_error.y(),
+              100 * first_error.z());
+  EXPECT_LT(first_error.x(), 0.05) << "tracked at a wrong pose after the reconnection";
+  EXPECT_LT(first_error.y(), 0.05);
+  EXPECT_LT(first_error.z(), 0.005);
+  EXPECT_LT(first->pan_deg, -1.5) << "the restarted stream begins at -6° pan, the still view is at -0.3°";
+
+  // Afterwards the move is tracked (rows of dropped frames are `predicted`, so count, not a ratio), up
+  // to the end of the run.
   const StreamErrors e = CompareWithMove(after, scene_.move);
-  EXPECT_GE(e.tracked, 25) << log;
-  int tail_tracked = 0;
-  for (auto it = rows.end() - 5; it != rows.end(); ++it)
-    tail_tracked += it->status == PoseStatus::kTracked ? 1 : 0;
-  EXPECT_GE(tail_tracked, 3) << log;
+  EXPECT_GE(e.tracked, 20) << log;
+  const auto last_tracked = std::find_if(
+      after.rbegin(), after.rend(), [](const FramePoseRow& r) { return r.status == PoseStatus::kTracked; });
+  ASSERT_NE(last_tracked, after.rend());
+  EXPECT_LT(after.back().t_s - last_tracked->t_s, 1.0) << log;
   ExpectAccurate(e, "after the reconnection");
+}
+
+// Ctrl-C while the stream is gone and ptzmr track waits to reconnect (backoffs of up to 8 s, opens of
+// up to 10 s): it stops at once (0.1 s polls, the threads joined) and writes the poses read.
+TEST_F(TrackRtsp, InterruptedWhileReconnectingEndsAtOnce) {
+  int port = 0;
+  auto server = StartServer(scene_, 0, &port, scene_.still);
+  ASSERT_GT(port, 0);
+  const fs::path poses = scene_.dir / "poses.csv", err = scene_.dir / "stderr.txt";
+  auto track = StartTrack(scene_, port, poses, err);
+  ASSERT_TRUE(WaitForTrackedRows(scene_.dir / "stdout.txt", 5, 30.0)) << Slurp(err);
+  server->Kill();                                               // for good
+  std::this_thread::sleep_for(std::chrono::milliseconds(3500)); // read timeout 1.5 s, then backoffs
+  const auto start = std::chrono::steady_clock::now();
+  const int status = track->Stop(SIGINT, 5.0);
+  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const std::string log = Slurp(err);
+  EXPECT_EQ(status, 0) << log;
+  EXPECT_LT(took_s, 2.5) << log; // without the cancellation: all 8 attempts, 40 s of backoff
+  EXPECT_NE(log.find("reconnecting"), std::string::npos) << log;
+  EXPECT_NE(log.find("interrupted"), std::string::npos) << log;
+  ASSERT_TRUE(fs::exists(poses)) << log;
+  EXPECT_GE(ReadFramePoses(poses).size(), 5u) << log;
 }
 
 } // namespace

@@ -79,13 +79,14 @@ void RunTrack(const TrackCliOptions& o) {
                                                      : VideoSourceOptions::Backend::kAuto;
   video_options.read_timeout_s = o.read_timeout_s;
   video_options.max_reconnects = o.max_reconnects;
+  video_options.cancel = &g_interrupted; // Ctrl-C during a reconnection ends the run at once
   std::unique_ptr<VideoSource> source = VideoSource::Open(o.video, video_options);
 
   TrackerOptions options;
   options.use_klt = !o.no_klt;
   options.sift_every_frames = o.sift_every;
   options.sift.max_features = o.max_features;
-  Tracker tracker(map.keyrays, map.camera, options, std::move(motion));
+  auto tracker = std::make_unique<Tracker>(map.keyrays, map.camera, options, motion);
 
   // --show: the window opens before tracking starts, so a missing display fails at once.
   std::unique_ptr<render::LiveViewer> viewer;
@@ -122,20 +123,29 @@ void RunTrack(const TrackCliOptions& o) {
       std::fprintf(stderr, "ptzmr track: frame %lld lost: %s\n", index, r.note.c_str());
   };
   while (!g_interrupted && source->Read(&frame)) {
-    // Frames dropped in live mode still get their row: the predicted pose at an interpolated time.
+    // A reconnected stream shows a view unknown from before the cut (a restarted stream starts over, the
+    // camera may have moved): a new tracker forgets the pose too, so the first frame is relocalised
+    // against the whole map. Tracker::Reset() keeps the last pose and gates the next SIFT frame's
+    // matches around it: on a facade of equal windows, a view one window away then matches the
+    // neighbouring windows (the gate leaves the ratio test one candidate) and came out `tracked` one
+    // window period off (4.5° pan in TrackRtsp's scene: issue 4's flake). Frames dropped on the new
+    // connection before its first one are `lost`, not predicted from the old view.
+    bool reconnected = false;
+    if (const int reconnects = source->stats().reconnects; reconnects != reconnects_seen) {
+      reconnects_seen = reconnects;
+      reconnected = true;
+      tracker = std::make_unique<Tracker>(map.keyrays, map.camera, options, motion);
+    }
+    // Frames dropped in live mode still get their row: the predicted pose at an interpolated time (at
+    // the start and after a reconnection they arrived just before this one, not across the outage).
     const long long gap_from = next_index - 1; // the last frame delivered (-1 at the start)
     for (; next_index < frame.index; ++next_index) {
       const double w =
           static_cast<double>(next_index - gap_from) / static_cast<double>(frame.index - gap_from);
-      const double t = gap_from < 0 ? frame.t_s : last_t + (frame.t_s - last_t) * w;
-      emit(next_index, t, tracker.Skip(t));
+      const double t = gap_from < 0 || reconnected ? frame.t_s : last_t + (frame.t_s - last_t) * w;
+      emit(next_index, t, tracker->Skip(t));
     }
-    // A reconnected stream may show another view: nothing followed from before the cut is kept.
-    if (const int reconnects = source->stats().reconnects; reconnects != reconnects_seen) {
-      reconnects_seen = reconnects;
-      tracker.Reset();
-    }
-    const TrackerFrameResult r = tracker.Track(frame.image, frame.t_s);
+    const TrackerFrameResult r = tracker->Track(frame.image, frame.t_s);
     track_s += r.seconds;
     emit(frame.index, frame.t_s, r);
     next_index = frame.index + 1;

@@ -13,6 +13,7 @@
 // blocks longer than the configured timeouts.
 #pragma once
 
+#include <atomic>
 #include <filesystem>
 #include <memory>
 #include <opencv2/core.hpp>
@@ -49,6 +50,9 @@ struct VideoSourceOptions {
   double max_backoff_s = 8.0;
   // No messages on stderr (reconnects, warnings).
   bool quiet = false;
+  // Set (e.g. by a SIGINT handler) to end a live input's waits within 0.1 s: Read() then returns false
+  // with end_reason() "interrupted", even during a reconnection's backoff or a stalled open.
+  const std::atomic<bool>* cancel = nullptr;
 
   void Check() const; // throws Error
 };
@@ -86,7 +90,8 @@ public:
   // Nominal size (0×0 before the first frame of a stream).
   virtual cv::Size frame_size() const = 0;
   virtual VideoSourceStats stats() const = 0;
-  // Empty while frames flow; afterwards "end of input", "truncated: ...", "stream lost: ...".
+  // Empty while frames flow; afterwards "end of input", "truncated: ...", "stream lost: ...",
+  // "interrupted" (options.cancel).
   virtual std::string end_reason() const = 0;
 };
 
