@@ -4,4 +4,9 @@ layout(location = 0) in vec3 a_position_in_mount;
 
 uniform mat4 u_clip_from_mount;
 
-void main() { gl_Position = u_clip_from_mount * vec4(a_position_in_mount, 1.0); }
+out vec3 v_position_in_mount;
+
+void main() {
+  v_position_in_mount = a_position_in_mount;
+  gl_Position = u_clip_from_mount * vec4(a_position_in_mount, 1.0);
+}

@@ -3,6 +3,7 @@
 #include "content_drawer.h"
 #include "gl_api.h"
 #include "gl_program.h"
+#include "ptzmr/geometry/angles.h"
 #include "ptzmr/geometry/rotation.h"
 #include "ptzmr/util/error.h"
 
@@ -246,6 +247,9 @@ void SceneRenderer::Impl::DrawOutline(const ViewCamera& view) {
   p.Set("u_clip_from_mount", view.ClipFromMount());
   p.Set("u_viewport_px", Eigen::Vector2f(static_cast<float>(view.width), static_cast<float>(view.height)));
   p.Set("u_width_px", static_cast<float>(options.outline_width_px));
+  p.Set("u_eye_in_mount", Eigen::Vector3f(view.eye_in_mount.cast<float>()));
+  p.Set("u_sphere_radius", static_cast<float>(options.sphere.radius_m));
+  p.Set("u_max_sin_tilt", static_cast<float>(std::sin(DegToRad(options.sphere.MaxTiltDeg()))));
   const cv::Scalar& c = options.outline_bgr;
   p.Set("u_color", Eigen::Vector4f(static_cast<float>(c[2] / 255.0), static_cast<float>(c[1] / 255.0),
                                    static_cast<float>(c[0] / 255.0), 1.0f));

@@ -7,7 +7,9 @@
 #include "ptzmr/util/error.h"
 #include "render_test_util.h"
 
+#include <cstdlib>
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace ptzmr::render {
@@ -212,6 +214,85 @@ TEST(SceneRenderer, AboveViewLooksIntoTheBowl) {
     const cv::Vec4b centre = image.at<cv::Vec4b>(60, 80);
     EXPECT_EQ(centre, cv::Vec4b(0, 255, 0, 255)) << "full sphere " << full;
   }
+}
+
+// Above view (looking down on the half-sphere) of a frame looking up across the horizon: the frame is
+// drawn only on the half-sphere, inside the rim's disc; its outline must follow it there, not run out
+// past the rim where the border's rays point above the horizon (issue 5).
+struct AboveRender {
+  cv::Mat red;         // outline pixels
+  cv::Mat frame;       // pixels the frame was drawn on
+  cv::Point2d centre;  // the mount's pixel
+  double rim_px = 0.0; // radius of the rim's disc
+};
+
+AboveRender RenderAbove(const PtzPose& pose, bool full_sphere) {
+  RendererOptions options;
+  options.sphere.full_sphere = full_sphere;
+  options.outline_width_px = 3.0;
+  SceneRenderer renderer(SharedOffscreenContext(), options);
+  const CameraIntrinsics intrinsics = CameraIntrinsics::Centered(320, 180);
+  renderer.SetFrame(PatternFrame(intrinsics.width, intrinsics.height), pose, intrinsics);
+  const ViewCamera view = AboveView(options.sphere.radius_m, {320, 240}, 90.0);
+  AboveRender out;
+  cv::inRange(renderer.Render(view, Layers::Parse("outline")), cv::Scalar(0, 0, 200, 200),
+              cv::Scalar(60, 60, 255, 255), out.red);
+  cv::Mat frame_layer = renderer.Render(view, Layers::Parse("frame")), alpha;
+  cv::extractChannel(frame_layer, alpha, 3);
+  out.frame = alpha > 0;
+  const Projection centre = view.Project(Eigen::Vector3d::Zero());
+  const Projection rim = view.Project(Eigen::Vector3d(options.sphere.radius_m, 0.0, 0.0));
+  out.centre = cv::Point2d(centre.pixel.x(), centre.pixel.y());
+  out.rim_px = (rim.pixel - centre.pixel).norm();
+  if (const char* dir = std::getenv("PTZMR_RENDER_TEST_PNG")) { // for looking at it
+    cv::Mat picture = renderer.Render(view, Layers::Parse("frame,outline"));
+    cv::circle(picture, out.centre, static_cast<int>(std::lround(out.rim_px)), cv::Scalar(255, 255, 0, 255));
+    cv::imwrite(std::string(dir) + "/above_tilt" + std::to_string(static_cast<int>(pose.tilt_deg())) +
+                    (full_sphere ? "_full" : "_half") + ".png",
+                picture);
+  }
+  return out;
+}
+
+TEST(SceneRenderer, AboveViewOutlineStaysOnTheHalfSphere) {
+  // Tilt +8°, vertical half field of view 16.7°: the frame spans tilt −8.7° … +24.7°.
+  const AboveRender r = RenderAbove(PtzPose::FromDegrees(30.0, 8.0, 300.0), false);
+  ASSERT_GT(cv::countNonZero(r.frame), 200);
+  ASSERT_GT(cv::countNonZero(r.red), 100); // the border below the horizon is drawn
+  cv::Mat near_frame;                      // within the stroke's width of a frame pixel
+  cv::dilate(r.frame, near_frame, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)));
+  int outside_rim = 0, off_frame = 0;
+  double farthest = 0.0;
+  for (int y = 0; y < r.red.rows; ++y) {
+    for (int x = 0; x < r.red.cols; ++x) {
+      if (!r.red.at<uchar>(y, x))
+        continue;
+      const double radius = std::hypot(x - r.centre.x, y - r.centre.y);
+      farthest = std::max(farthest, radius);
+      outside_rim += radius > r.rim_px + 2.0 ? 1 : 0; // half the stroke width, plus a pixel
+      off_frame += near_frame.at<uchar>(y, x) ? 0 : 1;
+    }
+  }
+  EXPECT_EQ(outside_rim, 0) << "farthest outline pixel " << farthest << " px from the mount, rim "
+                            << r.rim_px;
+  EXPECT_EQ(off_frame, 0) << "outline pixels away from the drawn frame";
+}
+
+TEST(SceneRenderer, AboveViewOutlineFollowsTheFrameOnEitherSphere) {
+  // Tilt +40°: the frame lies wholly above the horizon, so neither it nor its outline is on the
+  // half-sphere.
+  const AboveRender up = RenderAbove(PtzPose::FromDegrees(-60.0, 40.0, 300.0), false);
+  EXPECT_EQ(cv::countNonZero(up.frame), 0);
+  EXPECT_EQ(cv::countNonZero(up.red), 0);
+  // On the whole sphere the frame across the horizon is drawn on both halves (above the horizon on the
+  // upper inside wall, outside the rim's disc): the outline follows it there too.
+  const AboveRender full = RenderAbove(PtzPose::FromDegrees(30.0, 8.0, 300.0), true);
+  ASSERT_GT(cv::countNonZero(full.red), 100);
+  cv::Mat near_frame, outside_rim = cv::Mat::zeros(full.red.size(), CV_8U);
+  cv::dilate(full.frame, near_frame, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)));
+  EXPECT_EQ(cv::countNonZero(full.red & ~near_frame), 0);
+  cv::circle(outside_rim, full.centre, static_cast<int>(full.rim_px + 3.0), cv::Scalar(255), cv::FILLED);
+  EXPECT_GT(cv::countNonZero(full.red & ~outside_rim), 20) << "the outline above the horizon is drawn";
 }
 
 TEST(SceneRenderer, BadInput) {
