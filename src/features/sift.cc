@@ -47,6 +47,9 @@ void SiftOptions::Check() const {
   Require(std::isfinite(contrast_threshold) && contrast_threshold >= 0.0,
           "SIFT: contrast_threshold must be a finite number >= 0");
   Require(std::isfinite(edge_threshold) && edge_threshold > 0.0, "SIFT: edge_threshold must be > 0");
+  Require(low_texture_features >= 0, "SIFT: low_texture_features must be >= 0 (0 = never)");
+  Require(std::isfinite(low_texture_contrast_threshold) && low_texture_contrast_threshold >= 0.0,
+          "SIFT: low_texture_contrast_threshold must be a finite number >= 0");
   Require(std::isfinite(sigma) && sigma > 0.0 && sigma < 10.0, "SIFT: sigma must be in (0, 10)");
 }
 
@@ -64,6 +67,11 @@ SiftDetector::SiftDetector(const SiftOptions& options) : options_(options) {
   // budget is enforced exactly again below).
   sift_ = cv::SIFT::create(options_.max_features, options_.octave_layers, options_.contrast_threshold,
                            options_.edge_threshold, options_.sigma);
+  if (options_.low_texture_features > 0) {
+    low_texture_sift_ =
+        cv::SIFT::create(options_.max_features, options_.octave_layers,
+                         options_.low_texture_contrast_threshold, options_.edge_threshold, options_.sigma);
+  }
 }
 
 FeatureSet SiftDetector::Detect(const cv::Mat& image, const cv::Mat& mask) {
@@ -85,6 +93,10 @@ FeatureSet SiftDetector::Detect(const cv::Mat& image, const cv::Mat& mask) {
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
   sift_->detectAndCompute(grey, mask, keypoints, descriptors);
+  if (low_texture_sift_ && static_cast<int>(keypoints.size()) < options_.low_texture_features) {
+    keypoints.clear();
+    low_texture_sift_->detectAndCompute(grey, mask, keypoints, descriptors);
+  }
   if (keypoints.empty())
     return features;
 

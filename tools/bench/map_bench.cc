@@ -21,6 +21,7 @@
 #include "ptzmr/geometry/rotation.h"
 #include "ptzmr/io/dataset.h"
 #include "ptzmr/map/background.h"
+#include "ptzmr/map/map_builder.h"
 #include "ptzmr/map/view_graph.h"
 #include "ptzmr/util/error.h"
 
@@ -126,7 +127,7 @@ Result RunPtzmr(const std::vector<cv::Mat>& images, const std::vector<std::strin
   Result r{"ptzmr", 0.0, {}};
   const auto start = Clock::now();
   std::vector<ptzmr::ViewFeatures> views(images.size());
-  ptzmr::SiftDetector detector{ptzmr::SiftOptions()};
+  ptzmr::SiftDetector detector{ptzmr::MapBuildOptions().sift};
   for (std::size_t i = 0; i < images.size(); ++i) {
     views[i] = {names[i],
                 detector.Detect(images[i]),
@@ -147,6 +148,8 @@ Result RunPtzmr(const std::vector<cv::Mat>& images, const std::vector<std::strin
       report.pairwise_seconds, report.num_candidate_pairs, report.num_verified_pairs, report.refine_seconds,
       report.num_refined_matches, report.bundle_seconds, report.bundle.num_matches, report.bundle.iterations,
       report.bundle.final_rms_px);
+  for (const ptzmr::DroppedView& d : report.dropped)
+    std::printf("ptzmr dropped %s: %s\n", d.name.c_str(), d.reason.c_str());
   for (std::size_t i = 0; i < images.size(); ++i)
     if (report.kept[i])
       r.poses[names[i]] = report.poses[i];
@@ -214,7 +217,7 @@ Result RunDetail(const std::vector<cv::Mat>& images, const std::vector<std::stri
   return r;
 }
 
-void RunDataset(const std::filesystem::path& dir, bool with_stitcher) {
+void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_detail) {
   const std::vector<ptzmr::ViewRow> rows = ptzmr::ReadViews(dir / "views.csv");
   const std::vector<ptzmr::ViewPoseRow> truth_rows = ptzmr::ReadViewPoses(dir / "truth.csv");
   std::map<std::string, ptzmr::ViewPoseRow> truth;
@@ -239,7 +242,8 @@ void RunDataset(const std::filesystem::path& dir, bool with_stitcher) {
   results.push_back(RunPtzmr(images, names, readings));
   if (with_stitcher)
     results.push_back(RunStitcher(images, names, truth));
-  results.push_back(RunDetail(images, names, truth));
+  if (with_detail)
+    results.push_back(RunDetail(images, names, truth));
 
   std::printf("\n%s: %zu views of %dx%d\n", dir.string().c_str(), images.size(), images[0].cols,
               images[0].rows);
@@ -269,13 +273,14 @@ void RunDataset(const std::filesystem::path& dir, bool with_stitcher) {
 int main(int argc, char** argv) {
   CLI::App app{"Stage 2 of ptzmr map (view poses) against OpenCV's stitching pipeline on the same views"};
   std::vector<std::string> dirs;
-  bool no_stitcher = false;
+  bool no_stitcher = false, no_detail = false;
   app.add_option("--views", dirs, "DATASET/background folders (views.csv, truth.csv, frames)")->required();
   app.add_flag("--no-stitcher", no_stitcher, "Skip the cv::Stitcher column (slow on many views)");
+  app.add_flag("--no-detail", no_detail, "Skip the cv-detail column (for a quick look at ptzmr alone)");
   CLI11_PARSE(app, argc, argv);
   try {
     for (const auto& d : dirs)
-      RunDataset(d, !no_stitcher);
+      RunDataset(d, !no_stitcher, !no_detail);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ptzmr_map_bench: error: %s\n", e.what());
     return 1;

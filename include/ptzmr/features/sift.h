@@ -33,6 +33,13 @@ struct SiftOptions {
   double contrast_threshold = 0.04;
   double edge_threshold = 10.0;
   double sigma = 1.6;
+  // Views of little texture (sky above a band of dark foliage, a hazy distance): when fewer than
+  // low_texture_features keypoints pass contrast_threshold, the image is detected again at
+  // low_texture_contrast_threshold (0 features = never). Lowe's threshold is tuned for well-textured
+  // images; in such views it leaves too few features to verify any pair (measured on 320×180 views
+  // of a real panorama: 13–36 at 0.04, 116–253 at 0.01). Off by default; the map builder turns it on.
+  int low_texture_features = 0;
+  double low_texture_contrast_threshold = 0.01;
   // Subtract kOpenCvSiftKeypointOffsetPx from x and y of every keypoint (see the file comment).
   bool correct_keypoint_offset = true;
 
@@ -72,6 +79,7 @@ public:
 private:
   SiftOptions options_;
   cv::Ptr<cv::Feature2D> sift_;
+  cv::Ptr<cv::Feature2D> low_texture_sift_; // null when low_texture_features is 0
 };
 
 } // namespace ptzmr

@@ -35,6 +35,9 @@ struct MapBuildOptions {
   bool make_panorama = true;         // stage 3 (the map is usable for tracking without it)
   bool quiet = true;                 // no progress output
 
+  // SIFT of the map: low-texture views are detected again at a lower contrast threshold (sift.h),
+  // so that views of sky over a thin band of land still verify their pairs.
+  MapBuildOptions() { sift.low_texture_features = 500; }
   void Check() const;
 };
 

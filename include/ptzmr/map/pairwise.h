@@ -33,7 +33,9 @@ struct PairwiseOptions {
   double confidence = 0.9999;
   // A pair is accepted with at least this many inliers and n_inliers ≥ min_inliers_base +
   // min_inlier_ratio · n_putative (Brown & Lowe 2007's probabilistic verification, α = 8, β = 0.3).
-  int min_inliers = 20;
+  // The floor was 20: views with little texture (13–18 inliers of 16–19 matches, in pairs that overlap by 60
+  // % in truth) were dropped though the probabilistic test accepts them.
+  int min_inliers = 12;
   double min_inliers_base = 8.0;
   double min_inlier_ratio = 0.3;
   // Focal lengths outside [min, max] × image width are degenerate solutions.
