@@ -61,38 +61,6 @@ std::vector<cv::Mat> LoadFrames(const ViewFrames& view, cv::Size* size) {
   return frames;
 }
 
-// Stage 2b: views with enough frames get their background by consensus with the overlapping views.
-void ConsensusBackgrounds(const std::vector<ViewFrames>& groups, const std::vector<bool>& kept,
-                          const std::vector<PtzPose>& poses, const CameraIntrinsics& camera,
-                          const ConsensusOptions& options, bool quiet, std::vector<cv::Mat>* backgrounds) {
-  const std::vector<cv::Mat> per_view = *backgrounds;
-  const double half_diagonal = 0.5 * std::hypot(camera.width, camera.height);
-  Progress progress("consensus backgrounds", groups.size(), quiet);
-  for (std::size_t v = 0; v < groups.size(); ++v) {
-    progress.Advance();
-    if (!kept[v] || static_cast<int>(groups[v].files.size()) < options.min_frames)
-      continue;
-    cv::Size size(camera.width, camera.height);
-    const std::vector<cv::Mat> frames = LoadFrames(groups[v], &size);
-    std::vector<cv::Mat> others, valid;
-    const Eigen::Vector3d axis = PixelToRayInMount({camera.cx, camera.cy}, poses[v], camera);
-    for (std::size_t w = 0; w < groups.size(); ++w) {
-      if (w == v || !kept[w])
-        continue;
-      const Eigen::Vector3d other = PixelToRayInMount({camera.cx, camera.cy}, poses[w], camera);
-      const double limit =
-          std::atan(half_diagonal / poses[v].focal_px) + std::atan(half_diagonal / poses[w].focal_px);
-      if (std::acos(std::clamp(axis.dot(other), -1.0, 1.0)) >= limit)
-        continue;
-      cv::Mat warped, mask;
-      WarpBetweenViews(per_view[w], poses[w], poses[v], camera, &warped, &mask);
-      others.push_back(std::move(warped));
-      valid.push_back(std::move(mask));
-    }
-    (*backgrounds)[v] = ConsensusBackground(frames, others, valid, options);
-  }
-}
-
 } // namespace
 
 void MapBuildOptions::Check() const {
@@ -171,24 +139,32 @@ MapBuildReport BuildMap(const std::filesystem::path& views_dir, const MapBuildOp
   }
   report.map.camera = camera;
 
-  // Stage 3: panorama (from consensus backgrounds, stage 2b).
+  // Stage 3: panorama (from consensus backgrounds, stage 2b; seams away from their doubtful pixels).
   if (options.make_panorama) {
+    std::vector<cv::Mat> kept_doubtful;
     if (options.consensus_backgrounds) {
       const auto consensus_start = Clock::now();
-      std::vector<cv::Mat> all = backgrounds;
-      ConsensusBackgrounds(groups, report.poses.kept, report.poses.poses, camera, options.consensus,
-                           options.quiet, &all);
+      std::vector<cv::Mat> all, doubtful;
+      const auto frames_of = [&](std::size_t v) {
+        cv::Size frame_size(camera.width, camera.height);
+        return LoadFrames(groups[v], &frame_size);
+      };
+      ConsensusBackgrounds(frames_of, report.poses.poses, report.poses.kept, num_frames, camera,
+                           options.consensus, options.quiet, &all, &doubtful);
       kept_images.clear();
       for (std::size_t v = 0; v < groups.size(); ++v) {
-        if (report.poses.kept[v])
-          kept_images.push_back(all[v]);
+        if (report.poses.kept[v]) {
+          kept_images.push_back(all[v].empty() ? backgrounds[v] : all[v]);
+          kept_doubtful.push_back(doubtful[v]);
+        }
       }
       report.timings.consensus_s = Seconds(consensus_start);
     }
     const auto panorama_start = Clock::now();
     PanoramaOptions panorama_options = options.panorama;
     panorama_options.quiet = options.quiet;
-    PanoramaReport panorama = ComposePanorama(kept_images, kept_poses, camera, panorama_options);
+    PanoramaReport panorama =
+        ComposePanorama(kept_images, kept_poses, camera, panorama_options, kept_doubtful);
     Require(panorama.success, "the panorama could not be composed");
     report.map.panorama = panorama.panorama;
     report.timings.panorama_s = Seconds(panorama_start);

@@ -183,6 +183,41 @@ std::vector<double> SolveGains(const std::vector<std::vector<double>>& count,
   return gains;
 }
 
+// The pixels each piece may take in the seam search: its warp mask without its doubtful pixels
+// (consensus.h) where a piece of another view saw the ray with confidence, so that seams go around
+// what a view's frames could not agree on when another view has it clean (ghost removal by seam
+// placement, as Uyttendaele et al. 2001 and enblend's masks do).
+std::vector<cv::Mat> SeamDomains(const std::vector<Piece>& pieces, const std::vector<cv::Rect>& rects,
+                                 const std::vector<cv::Mat>& masks, const std::vector<cv::Mat>& doubtful) {
+  std::vector<cv::Mat> domains(pieces.size());
+  for (std::size_t p = 0; p < pieces.size(); ++p)
+    domains[p] = masks[p].clone();
+  for (std::size_t p = 0; p < pieces.size(); ++p) {
+    if (doubtful[p].empty())
+      continue;
+    for (int y = 0; y < rects[p].height; ++y) {
+      const std::uint8_t* d = doubtful[p].ptr<std::uint8_t>(y);
+      std::uint8_t* m = domains[p].ptr<std::uint8_t>(y);
+      for (int x = 0; x < rects[p].width; ++x) {
+        if (d[x] == 0 || m[x] == 0)
+          continue;
+        const cv::Point at = rects[p].tl() + cv::Point(x, y);
+        for (std::size_t q = 0; q < pieces.size(); ++q) {
+          if (pieces[q].view == pieces[p].view || !rects[q].contains(at))
+            continue;
+          const cv::Point local = at - rects[q].tl();
+          if (masks[q].at<std::uint8_t>(local) != 0 &&
+              (doubtful[q].empty() || doubtful[q].at<std::uint8_t>(local) == 0)) {
+            m[x] = 0;
+            break;
+          }
+        }
+      }
+    }
+  }
+  return domains;
+}
+
 cv::Mat ToBgr(const cv::Mat& image) {
   if (image.type() == CV_8UC3)
     return image;
@@ -208,11 +243,20 @@ void PanoramaOptions::Check() const {
 }
 
 PanoramaReport ComposePanorama(const std::vector<cv::Mat>& images, const std::vector<PtzPose>& poses,
-                               const CameraIntrinsics& intr, const PanoramaOptions& options) {
+                               const CameraIntrinsics& intr, const PanoramaOptions& options,
+                               const std::vector<cv::Mat>& doubtful) {
   options.Check();
   Require(!images.empty(), "panorama: no views");
   Require(images.size() == poses.size(), "panorama: " + std::to_string(images.size()) + " images but " +
                                              std::to_string(poses.size()) + " poses");
+  Require(doubtful.empty() || doubtful.size() == images.size(),
+          "panorama: " + std::to_string(doubtful.size()) + " doubtful masks for " +
+              std::to_string(images.size()) + " images");
+  for (std::size_t i = 0; i < doubtful.size(); ++i) {
+    Require(doubtful[i].empty() || (doubtful[i].type() == CV_8UC1 && doubtful[i].cols == intr.width &&
+                                    doubtful[i].rows == intr.height),
+            "panorama: doubtful mask " + std::to_string(i) + " must be 8-bit, of the camera's size");
+  }
   Require(intr.width > 0 && intr.height > 0, "panorama: intrinsics without an image size");
   const int n = static_cast<int>(images.size());
   std::vector<cv::Mat> bgr(images.size());
@@ -335,7 +379,7 @@ PanoramaReport ComposePanorama(const std::vector<cv::Mat>& images, const std::ve
   const double scale =
       std::min(1.0, std::sqrt(options.seam_megapix * 1e6 / (static_cast<double>(intr.width) * intr.height)));
   std::vector<cv::Rect> low_rects(pieces.size());
-  std::vector<cv::Mat> low_images(pieces.size()), low_masks(pieces.size());
+  std::vector<cv::Mat> low_images(pieces.size()), low_masks(pieces.size()), low_doubtful(pieces.size());
   for (std::size_t p = 0; p < pieces.size(); ++p) {
     const cv::Rect& r = pieces[p].roi;
     const int x0 = static_cast<int>(std::floor(r.x * scale));
@@ -346,6 +390,13 @@ PanoramaReport ComposePanorama(const std::vector<cv::Mat>& images, const std::ve
     const int v = pieces[p].view;
     WarpToCanvas(bgr[static_cast<std::size_t>(v)], poses[static_cast<std::size_t>(v)], intr, canvas,
                  low_rects[p], scale, cv::INTER_LINEAR, &low_images[p], &low_masks[p]);
+    if (!doubtful.empty() && !doubtful[static_cast<std::size_t>(v)].empty()) {
+      // Linear: a low-resolution pixel touching a doubtful one is doubtful.
+      cv::Mat unused;
+      WarpToCanvas(doubtful[static_cast<std::size_t>(v)], poses[static_cast<std::size_t>(v)], intr, canvas,
+                   low_rects[p], scale, cv::INTER_LINEAR, &low_doubtful[p], &unused);
+      low_doubtful[p] = low_doubtful[p] > 0;
+    }
     progress.Advance();
   }
   // Gains from the overlaps of pieces of different views.
@@ -385,8 +436,9 @@ PanoramaReport ComposePanorama(const std::vector<cv::Mat>& images, const std::ve
   }
   // Seams on the gain-compensated low-resolution warps.
   std::vector<cv::UMat> seam_masks(pieces.size());
+  const std::vector<cv::Mat> domains = SeamDomains(pieces, low_rects, low_masks, low_doubtful);
   for (std::size_t p = 0; p < pieces.size(); ++p)
-    low_masks[p].copyTo(seam_masks[p]);
+    domains[p].copyTo(seam_masks[p]);
   if (options.seams != PanoramaOptions::Seams::kNone && pieces.size() > 1) {
     std::vector<cv::UMat> sources(pieces.size());
     std::vector<cv::Point> corners(pieces.size());

@@ -52,6 +52,23 @@ TEST(Consensus, RemovesAnOccluderInTwoOfThreeFrames) {
   EXPECT_LT(cv::mean(grey, valid[0])[0], 6.0);
 }
 
+// Three frames of one view, no neighbour: frames 0 and 1 have different objects that overlap, so
+// where they overlap no two samples agree; the clean frame continues the agreed background there.
+TEST(Consensus, TakesTheCleanFrameWhereEveryOtherFrameHasADifferentObject) {
+  const CameraIntrinsics intrinsics = CameraIntrinsics::Centered(160, 120);
+  const cv::Mat clean = RenderView(Scene(), PtzPose::FromDegrees(0.0, -10.0, 150.0), intrinsics);
+  std::vector<cv::Mat> frames = {clean.clone(), clean.clone(), clean.clone()};
+  frames[0](cv::Rect(40, 40, 40, 30)).setTo(cv::Scalar(200, 40, 220));
+  frames[1](cv::Rect(60, 55, 50, 25)).setTo(cv::Scalar(30, 200, 240));
+  const cv::Mat median = MedianBackground(frames);
+  EXPECT_GT(cv::norm(median, clean, cv::NORM_INF), 60.0) << "the per-view median mixes the two";
+  cv::Mat doubtful;
+  const cv::Mat consensus = ConsensusBackground(frames, {}, {}, {}, &doubtful);
+  EXPECT_EQ(cv::norm(consensus, clean, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::countNonZero(doubtful(cv::Rect(60, 55, 20, 15))), 300) << "decided by one sample";
+  EXPECT_EQ(cv::countNonZero(doubtful(cv::Rect(0, 0, 30, 30))), 0);
+}
+
 TEST(Consensus, RefusesBadInput) {
   const cv::Mat a(10, 10, CV_8UC3, cv::Scalar::all(0)), b(12, 10, CV_8UC3, cv::Scalar::all(0));
   EXPECT_THROW(ConsensusBackground({}, {}, {}, {}), Error);

@@ -191,15 +191,11 @@ TEST(MapBuilder, EndToEndMedianTargetsPannellum) {
   CheckEndToEnd("pannellum-examplepano.jpg", 5, false);
 }
 
-TEST(MapBuilder, EndToEndMedianTargetsPuyDeSancy) {
-  CheckEndToEnd("aframe-puydesancy.jpg", 6, false);
-}
-
-// Not reached yet: where two of a view's three frames have people or cars at one place (the ground
-// strip at the bottom of low views is crowded), the per-view median keeps them (28 blobs over the 8
-// views in the panorama, 99 in the frames); the consensus with the neighbouring views (consensus.h)
-// leaves 4 faint ones, where a single neighbour's background is the only other sample.
-TEST(MapBuilder, DISABLED_NoOccluderLeftInThePanorama) {
+// The consensus backgrounds (consensus.h) remove what the per-view median keeps where two of a
+// view's three frames have people or cars at one place (28 blobs over the 8 views with the median
+// alone, 4 with the plain consensus of neighbouring backgrounds, 0 now), and seams avoid what stays
+// doubtful. The pose targets are checked on the same run.
+TEST(MapBuilder, NoOccluderLeftInThePanorama) {
   CheckEndToEnd("aframe-puydesancy.jpg", 6, true);
 }
 

@@ -12,7 +12,8 @@
 //     pulling gains to 1 (Brown & Lowe, IJCV 2007, §6, the model of OpenCV's GainCompensator, but
 //     with σ_g = 1 instead of 0.1, which would leave ~10 % of an exposure step uncorrected).
 //  4. Seams: at a low resolution (seam_megapix per view), by graph cut on colour and gradient
-//     (cv::detail::GraphCutSeamFinder), Voronoi, or none.
+//     (cv::detail::GraphCutSeamFinder), Voronoi, or none; a view's doubtful pixels (occluders its
+//     frames could not agree on) are left to another view that saw them with confidence.
 //  5. Blend: multi-band (cv::detail::MultiBandBlender, Burt & Adelson 1983), or feather.
 // The work is done on the covered part of the panorama only (a canvas starting in the largest pan
 // gap); the result is the full sphere, alpha 0 where no view saw.
@@ -64,9 +65,12 @@ struct PanoramaReport {
 };
 
 // images[i] (CV_8UC1, CV_8UC3 or CV_8UC4; alpha ignored) was seen at poses[i] with the common
-// intrinsics (the image size must equal intrinsics.width × height). Throws Error on bad input (no
-// images, sizes or counts that disagree, a focal length ≤ 0).
+// intrinsics (the image size must equal intrinsics.width × height). doubtful, if not empty, has one
+// CV_8U mask per image (or an empty one), 255 where the image's background is in doubt (consensus.h):
+// seams keep away from those pixels where another view saw the ray with confidence. Throws Error on
+// bad input (no images, sizes or counts that disagree, a focal length ≤ 0).
 PanoramaReport ComposePanorama(const std::vector<cv::Mat>& images, const std::vector<PtzPose>& poses,
-                               const CameraIntrinsics& intrinsics, const PanoramaOptions& options = {});
+                               const CameraIntrinsics& intrinsics, const PanoramaOptions& options = {},
+                               const std::vector<cv::Mat>& doubtful = {});
 
 } // namespace ptzmr
