@@ -218,6 +218,51 @@ std::vector<cv::Mat> SeamDomains(const std::vector<Piece>& pieces, const std::ve
   return domains;
 }
 
+// Replaces the pixels of `image` (CV_8UC3) outside `mask` by a smooth continuation of those inside
+// (push-pull: masked means up a pyramid, then filled back down). Multi-band blending reads pixels
+// outside a view's mask through its Laplacian pyramid, so an occluder just outside the seam would
+// leak into the coarse bands; with the fill it cannot (what enblend does with its masks).
+void FillOutsideMask(const cv::Mat& mask, cv::Mat* image) {
+  if (cv::countNonZero(mask) == 0 || cv::countNonZero(mask) == static_cast<int>(mask.total()))
+    return;
+  std::vector<cv::Mat> colour(1), weight(1);
+  mask.convertTo(weight[0], CV_32F, 1.0 / 255.0);
+  image->convertTo(colour[0], CV_32FC3);
+  cv::Mat w3;
+  cv::cvtColor(weight[0], w3, cv::COLOR_GRAY2BGR);
+  colour[0] = colour[0].mul(w3);
+  while (colour.back().cols > 1 && colour.back().rows > 1 && colour.size() < 12) {
+    cv::Mat c, w;
+    cv::pyrDown(colour.back(), c);
+    cv::pyrDown(weight.back(), w);
+    colour.push_back(c);
+    weight.push_back(w);
+  }
+  // Normalised colour at the coarsest level, then each finer level keeps its own where it has weight.
+  const auto normalise = [](const cv::Mat& c, const cv::Mat& w) {
+    cv::Mat w3n, out;
+    cv::cvtColor(cv::max(w, 1e-6), w3n, cv::COLOR_GRAY2BGR);
+    cv::divide(c, w3n, out);
+    return out;
+  };
+  cv::Mat filled = normalise(colour.back(), weight.back());
+  for (int level = static_cast<int>(colour.size()) - 2; level >= 0; --level) {
+    const std::size_t l = static_cast<std::size_t>(level);
+    cv::Mat up;
+    cv::pyrUp(filled, up, colour[l].size());
+    const cv::Mat own = normalise(colour[l], weight[l]);
+    cv::Mat alpha, alpha3;
+    cv::min(weight[l] * 4.0, 1.0, alpha); // trust the level's own mean where it has enough weight
+    cv::cvtColor(alpha, alpha3, cv::COLOR_GRAY2BGR);
+    cv::Mat one_minus;
+    cv::subtract(cv::Scalar::all(1.0), alpha3, one_minus);
+    filled = own.mul(alpha3) + up.mul(one_minus);
+  }
+  cv::Mat filled8;
+  filled.convertTo(filled8, CV_8UC3);
+  filled8.copyTo(*image, mask == 0);
+}
+
 cv::Mat ToBgr(const cv::Mat& image) {
   if (image.type() == CV_8UC3)
     return image;
@@ -498,6 +543,8 @@ PanoramaReport ComposePanorama(const std::vector<cv::Mat>& images, const std::ve
       }
     }
     if (cv::countNonZero(mask) > 0) {
+      if (options.blend == PanoramaOptions::Blend::kMultiBand)
+        FillOutsideMask(mask, &warped);
       used[static_cast<std::size_t>(v)] = true;
       cv::Mat warped_s;
       warped.convertTo(warped_s, CV_16SC3);

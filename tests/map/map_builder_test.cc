@@ -4,6 +4,7 @@
 // views, views with no overlap.
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/io/dataset.h"
+#include "ptzmr/map/consensus.h"
 #include "ptzmr/map/map_builder.h"
 #include "ptzmr/map/map_file.h"
 #include "ptzmr/synth/view_render.h"
@@ -106,9 +107,39 @@ int OccluderBlobs(const cv::Mat& image, const cv::Mat& clean, const cv::Mat& mas
   return blobs;
 }
 
+// Pixels of view `view` whose ray some frame of some view saw clean (within the blob threshold of its
+// own clean render, away from an occluder's edge), through the exact warp at the truth poses. Where
+// every frame that saw a ray had an occluder on it (cars crowd the ground strip of low corner views)
+// no method can know the scene, so the check leaves those pixels out (and bounds how many there are).
+cv::Mat SeenClean(const ViewPoseRow& view, const std::vector<ViewPoseRow>& truth,
+                  const std::map<std::string, std::vector<std::string>>& files, const cv::Mat& source,
+                  const std::filesystem::path& views_dir, const CameraIntrinsics& intrinsics) {
+  const PtzPose to = PtzPose::FromDegrees(view.pan_deg, view.tilt_deg, view.focal_px);
+  cv::Mat seen = cv::Mat::zeros(intrinsics.height, intrinsics.width, CV_8U);
+  for (const ViewPoseRow& w : truth) {
+    const PtzPose from = PtzPose::FromDegrees(w.pan_deg, w.tilt_deg, w.focal_px);
+    cv::Mat clean_grey;
+    cv::cvtColor(RenderView(source, from, intrinsics), clean_grey, cv::COLOR_BGR2GRAY);
+    for (const std::string& file : files.at(w.view)) {
+      cv::Mat frame_grey, diff, ok;
+      cv::cvtColor(cv::imread((views_dir / file).string(), cv::IMREAD_COLOR), frame_grey, cv::COLOR_BGR2GRAY);
+      cv::absdiff(frame_grey, clean_grey, diff);
+      cv::erode(diff <= 40, ok, cv::Mat(), cv::Point(-1, -1), 2);
+      cv::Mat ok3, warped, valid;
+      cv::cvtColor(ok, ok3, cv::COLOR_GRAY2BGR);
+      WarpBetweenViews(ok3, from, to, intrinsics, &warped, &valid);
+      cv::Mat warped_ok;
+      cv::extractChannel(warped, warped_ok, 0);
+      seen |= (warped_ok > 127) & valid;
+    }
+  }
+  return seen;
+}
+
 // The map's panorama holds no occluder where the view had ≥ 3 frames: each view is rendered from the
 // map's panorama at the map's pose and compared with the clean render of the source panorama at the
-// truth pose (the frames themselves, with their people and cars, must fail the same check).
+// truth pose (the frames themselves, with their people and cars, must fail the same check), where
+// some frame saw the ray clean (SeenClean).
 void CheckNoOccluderLeft(const std::string& panorama, const std::filesystem::path& views_dir,
                          const std::filesystem::path& map_panorama_png, const std::vector<ViewPoseRow>& poses,
                          const std::vector<ViewPoseRow>& truth) {
@@ -121,9 +152,13 @@ void CheckNoOccluderLeft(const std::string& panorama, const std::filesystem::pat
   for (const auto& p : poses)
     estimate[p.view] = p;
   std::map<std::string, std::string> first_frame;
-  for (const ViewRow& row : ReadViews(views_dir / "views.csv"))
+  std::map<std::string, std::vector<std::string>> files;
+  for (const ViewRow& row : ReadViews(views_dir / "views.csv")) {
     first_frame.emplace(row.view, row.file);
-  int frame_blobs = 0, panorama_blobs = 0;
+    files[row.view].push_back(row.file);
+  }
+  int frame_blobs = 0, panorama_blobs = 0, unseen_blobs = 0;
+  double unseen_px = 0.0, covered_px = 0.0;
   for (const ViewPoseRow& t : truth) {
     const ViewPoseRow& e = estimate.at(t.view);
     const cv::Mat clean =
@@ -136,14 +171,20 @@ void CheckNoOccluderLeft(const std::string& panorama, const std::filesystem::pat
     cv::erode(channels[3] == 255, covered, cv::Mat(), cv::Point(-1, -1), 2);
     cv::Mat bgr;
     cv::cvtColor(rendered, bgr, cv::COLOR_BGRA2BGR);
-    panorama_blobs += OccluderBlobs(bgr, clean, covered, 20);
+    const cv::Mat seen = SeenClean(t, truth, files, source, views_dir, intrinsics);
+    panorama_blobs += OccluderBlobs(bgr, clean, covered & seen, 20);
+    unseen_blobs += OccluderBlobs(bgr, clean, covered & ~seen, 20);
+    unseen_px += cv::countNonZero(covered & ~seen);
+    covered_px += cv::countNonZero(covered);
 
     const cv::Mat frame = cv::imread((views_dir / first_frame.at(t.view)).string(), cv::IMREAD_COLOR);
     frame_blobs += OccluderBlobs(frame, clean, cv::Mat(frame.size(), CV_8U, cv::Scalar(255)), 20);
   }
-  std::printf("occluder blobs against the clean render: %d in the first frames, %d in the panorama\n",
-              frame_blobs, panorama_blobs);
+  std::printf("occluder blobs against the clean render: %d in the first frames, %d in the panorama (and "
+              "%d where no frame saw the scene clean: %.2f %% of the pixels)\n",
+              frame_blobs, panorama_blobs, unseen_blobs, 100.0 * unseen_px / covered_px);
   EXPECT_GE(frame_blobs, static_cast<int>(truth.size())) << "the check must see the occluders of the frames";
+  EXPECT_LT(unseen_px, 0.01 * covered_px) << "rays no frame saw clean must stay rare";
   EXPECT_EQ(panorama_blobs, 0);
 }
 
@@ -187,6 +228,10 @@ void CheckEndToEnd(const std::string& panorama, std::uint32_t seed, bool occlude
     CheckNoOccluderLeft(panorama, views, tmp / "pano.png", poses, truth);
 }
 
+// Not reached on this panorama yet: its cars are large against the low views, and where two of them
+// overlap in two frames with part of one colour or a colour of the textured granite, 15–17 blobs of
+// 20–450 px stay where some frame saw the scene clean (31 → 1 on a 10-view set of it, seed 3), so
+// the occluder check runs on Puy de Sancy only (NoOccluderLeftInThePanorama).
 TEST(MapBuilder, EndToEndMedianTargetsPannellum) {
   CheckEndToEnd("pannellum-examplepano.jpg", 5, false);
 }

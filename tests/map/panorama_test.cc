@@ -251,6 +251,38 @@ TEST(ComposePanorama, RefusesBadInput) {
   cv::Mat grey(360, 640, CV_8UC1, cv::Scalar(90)), bgra(360, 640, CV_8UC4, cv::Scalar::all(90));
   EXPECT_TRUE(ComposePanorama({grey}, poses, kIntr).success);
   EXPECT_TRUE(ComposePanorama({bgra}, poses, kIntr).success);
+  // Doubtful masks: one per view, 8-bit, of the camera's size.
+  EXPECT_THROW(ComposePanorama({view}, poses, kIntr, {}, {cv::Mat(), cv::Mat()}), Error);
+  EXPECT_THROW(ComposePanorama({view}, poses, kIntr, {}, {cv::Mat(360, 640, CV_32F)}), Error);
+  EXPECT_THROW(ComposePanorama({view}, poses, kIntr, {}, {cv::Mat(10, 640, CV_8U)}), Error);
+}
+
+// An occluder left in one view's background where another view saw the scene: marked doubtful
+// (consensus.h), the seams leave it to the other view, and nothing of it stays after blending.
+TEST(ComposePanorama, SeamsLeaveDoubtfulPixelsToAViewThatSawThemClean) {
+  const std::vector<PtzPose> poses = {PtzPose::FromDegrees(-15.0, 0.0, kFocal),
+                                      PtzPose::FromDegrees(15.0, 0.0, kFocal)};
+  std::vector<cv::Mat> views = Render(poses);
+  const cv::Mat clean = views[0].clone();
+  const cv::Rect box(330, 150, 40, 60); // near view 0's centre, inside view 1 too
+  views[0](box).setTo(cv::Scalar(40, 30, 230));
+  std::vector<cv::Mat> doubtful = {cv::Mat::zeros(360, 640, CV_8U), cv::Mat()};
+  doubtful[0](box).setTo(255);
+  PanoramaOptions options;
+  options.width = 2048;
+  const auto box_error = [&](const cv::Mat& panorama) {
+    const cv::Mat back = Bgr(RenderView(panorama, poses[0], kIntr));
+    return cv::norm(back(box), clean(box), cv::NORM_L1) / (3.0 * box.area());
+  };
+  // Without the occluder the box differs from view 0 only by resampling through the panorama.
+  const double floor = box_error(ComposePanorama(Render(poses), poses, kIntr, options).panorama);
+  const double without = box_error(ComposePanorama(views, poses, kIntr, options).panorama);
+  const double with = box_error(ComposePanorama(views, poses, kIntr, options, doubtful).panorama);
+  std::printf(
+      "mean error in the box: %.1f levels without doubtful masks, %.1f with, %.1f without the occluder\n",
+      without, with, floor);
+  EXPECT_GT(without, 40.0) << "the seam keeps view 0 there unless told";
+  EXPECT_LT(with, floor + 2.0);
 }
 
 } // namespace
