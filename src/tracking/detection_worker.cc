@@ -1,6 +1,7 @@
 #include "detection_worker.h"
 
 #include <algorithm>
+#include <cmath>
 #include <ctime>
 #include <numeric>
 #include <opencv2/video/tracking.hpp>
@@ -177,8 +178,10 @@ DetectionResult DetectionWorker::Detect(const DetectionJob& job) {
     const PtzPoseEstimateReport e = EstimatePtzPose(r.inliers.pixels, r.inliers.rays, job.intrinsics,
                                                     options_.estimate, job.pose.focal_px);
     r.ok = e.success && e.ransac.num_inliers >= options_.min_inliers;
-    if (r.ok)
+    if (r.ok) {
       KeepInliers(e.ransac.inlier_mask, true, options_.max_klt_points, &r.inliers);
+      r.pose = e.pose; // the anchors' frame pose (for the warp), from all inliers
+    }
   }
   if (!r.ok)
     r.inliers.clear();

@@ -8,9 +8,10 @@
 namespace ptzmr::tracking_internal {
 
 namespace {
-// Below this |ln s| the anchor frame is used unwarped: over a 15 px window a 1 % scale change moves the
+// The anchor frame is warped only when the warp's linear part (scale, shear from the rotation, ...)
+// differs by more than this from identity, or from the last warp: over a 15 px window 1 % moves the
 // window's edge by 0.07 px, well inside what translation-only LK absorbs.
-constexpr double kMinWarpLogScale = 0.01;
+constexpr double kWarpTolerance = 0.01;
 
 std::size_t MatBytes(const cv::Mat& a) {
   return a.empty() ? 0 : static_cast<std::size_t>(a.dataend - a.datastart);
@@ -34,7 +35,7 @@ void PointFollower::Reset() {
   anchor_ids_.clear();
   track_px_.clear();
   track_ids_.clear();
-  warped_scale_ = 0.0;
+  warped_valid_ = false;
 }
 
 void PointFollower::BeginFrame(const cv::Mat& gray) {
@@ -56,7 +57,7 @@ void PointFollower::SetAnchors(cv::Mat gray, std::vector<cv::Mat> pyramid, const
   anchor_gray_ = std::move(gray);
   anchor_pyramid_ = std::move(pyramid);
   anchor_pose_ = pose;
-  warped_scale_ = 0.0;
+  warped_valid_ = false;
   anchor_px_.clear();
   for (const Eigen::Vector2d& p : inliers.pixels)
     anchor_px_.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
@@ -79,14 +80,71 @@ void PointFollower::SetTracks(const Correspondences& inliers) {
   track_ids_ = inliers.ids;
 }
 
-const std::vector<cv::Mat>& PointFollower::WarpedAnchors(double s, const CameraIntrinsics& intrinsics) {
-  if (warped_scale_ > 0.0 && std::abs(std::log(s / warped_scale_)) < kMinWarpLogScale)
-    return warped_pyramid_;
-  const cv::Matx23d m(s, 0.0, (1.0 - s) * intrinsics.cx, 0.0, s, (1.0 - s) * intrinsics.cy);
-  cv::warpAffine(anchor_gray_, warped_gray_, m, anchor_gray_.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+namespace {
+// The homography from the anchor frame (pose a) to a frame at pose b, from four points on a circle of
+// half the frame's height about the principal point (exact without distortion: both frames share the
+// camera centre, x_b ~ K R_b^T R_a K^-1 x_a). Zero when a point falls behind the camera.
+cv::Matx33d AnchorToFrame(const PtzPose& a, const PtzPose& b, const CameraIntrinsics& intrinsics) {
+  const double r = 0.5 * intrinsics.height;
+  cv::Point2f from[4], to[4];
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector2d p(intrinsics.cx + r * (k == 0   ? 1
+                                                 : k == 2 ? -1
+                                                          : 0),
+                            intrinsics.cy + r * (k == 1   ? 1
+                                                 : k == 3 ? -1
+                                                          : 0));
+    const Projection q = ProjectRayInMount(PixelToRayInMount(p, a, intrinsics), b, intrinsics);
+    if (!q.in_front)
+      return cv::Matx33d::zeros();
+    from[k] = cv::Point2f(static_cast<float>(p.x()), static_cast<float>(p.y()));
+    to[k] = cv::Point2f(static_cast<float>(q.pixel.x()), static_cast<float>(q.pixel.y()));
+  }
+  return cv::Matx33d(cv::getPerspectiveTransform(from, to));
+}
+
+cv::Point2f Apply(const cv::Matx33d& h, cv::Point2f p) {
+  const cv::Vec3d q = h * cv::Vec3d(p.x, p.y, 1.0);
+  return {static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2])};
+}
+
+// How far the linear parts of two warps differ over the frame: the largest change of the offset of a
+// frame corner from the principal point, relative to that offset (translation does not count: LK
+// finds it).
+double LinearDifference(const cv::Matx33d& g, const cv::Matx33d& h, const CameraIntrinsics& intrinsics) {
+  const cv::Point2f c(static_cast<float>(intrinsics.cx), static_cast<float>(intrinsics.cy));
+  const cv::Point2f gc = Apply(g, c), hc = Apply(h, c);
+  const float w = static_cast<float>(intrinsics.width), ht = static_cast<float>(intrinsics.height);
+  double worst = 0.0;
+  for (const cv::Point2f corner :
+       {cv::Point2f(0, 0), cv::Point2f(w, 0), cv::Point2f(0, ht), cv::Point2f(w, ht)}) {
+    const cv::Point2f d = (Apply(g, corner) - gc) - (Apply(h, corner) - hc);
+    worst = std::max(
+        worst, std::hypot(static_cast<double>(d.x), static_cast<double>(d.y)) /
+                   std::hypot(static_cast<double>(corner.x - c.x), static_cast<double>(corner.y - c.y)));
+  }
+  return worst;
+}
+
+} // namespace
+
+const std::vector<cv::Mat>* PointFollower::WarpedAnchors(const std::optional<PtzPose>& prediction,
+                                                         const CameraIntrinsics& intrinsics) {
+  if (!prediction || anchor_gray_.empty())
+    return nullptr;
+  const cv::Matx33d h = AnchorToFrame(anchor_pose_, *prediction, intrinsics);
+  if (h(2, 2) == 0.0)
+    return nullptr;
+  if (LinearDifference(h, cv::Matx33d::eye(), intrinsics) < kWarpTolerance)
+    return nullptr; // close enough to a translation: the anchor frame as it is
+  if (warped_valid_ && LinearDifference(h, warp_, intrinsics) < kWarpTolerance)
+    return &warped_pyramid_;
+  cv::warpPerspective(anchor_gray_, warped_gray_, h, anchor_gray_.size(), cv::INTER_LINEAR,
+                      cv::BORDER_REPLICATE);
   BuildKltPyramid(warped_gray_, options_, &warped_pyramid_);
-  warped_scale_ = s;
-  return warped_pyramid_;
+  warp_ = h;
+  warped_valid_ = true;
+  return &warped_pyramid_;
 }
 
 void PointFollower::Follow(const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
@@ -100,16 +158,11 @@ void PointFollower::Follow(const std::optional<PtzPose>& prediction, const Camer
     }
   }
   if (!anchor_px_.empty()) {
-    const double s = prediction ? prediction->focal_px / anchor_pose_.focal_px : 1.0;
-    const bool warp = std::abs(std::log(s)) >= kMinWarpLogScale && !anchor_gray_.empty();
-    const std::vector<cv::Mat>& from = warp ? WarpedAnchors(s, intrinsics) : anchor_pyramid_;
-    const double ws = warp ? warped_scale_ : 1.0;
+    const std::vector<cv::Mat>* warped = WarpedAnchors(prediction, intrinsics);
+    const std::vector<cv::Mat>& from = warped != nullptr ? *warped : anchor_pyramid_;
     from_px_.resize(anchor_px_.size());
-    for (std::size_t i = 0; i < anchor_px_.size(); ++i) {
-      from_px_[i] = cv::Point2f(
-          static_cast<float>(intrinsics.cx + ws * (static_cast<double>(anchor_px_[i].x) - intrinsics.cx)),
-          static_cast<float>(intrinsics.cy + ws * (static_cast<double>(anchor_px_[i].y) - intrinsics.cy)));
-    }
+    for (std::size_t i = 0; i < anchor_px_.size(); ++i)
+      from_px_[i] = warped != nullptr ? Apply(warp_, anchor_px_[i]) : anchor_px_[i];
     FollowKlt(from, from_px_, anchor_ids_, prediction, intrinsics, out, &kept_);
     std::size_t n = 0;
     for (std::size_t i = 0; i < anchor_px_.size(); ++i) {

@@ -3,10 +3,10 @@
 // Two sources of followed points, each keeping its key-ray:
 //  - the anchor set: the inliers of the last detection (SIFT on the detection thread, or a SIFT frame on
 //    the tracker's thread), followed from THEIR OWN frame straight into each later frame, so they do
-//    not drift (no frame-to-frame chain). LK follows translation only, so across a zoom the anchor
-//    frame is first warped by the predicted scale change about the principal point (focal ratio
-//    f_pred / f_anchor: a pure zoom maps p ↦ c + s (p − c)); the residual motion LK must find is then
-//    the prediction's error plus the small rotation-induced change of the local affine;
+//    not drift (no frame-to-frame chain). LK follows translation only, so when the view has zoomed or
+//    turned since the anchors' frame, that frame is first warped to the predicted pose by the
+//    homography of a rotating and zooming camera, x' ~ K' R'^T R K^-1 x (Hartley & Zisserman, Sec. 8.4);
+//    the motion LK must then find is the prediction's error, a near translation;
 //  - the chain: the previous frame's inliers that the anchors did not give (anchors lost on the way, an
 //    older anchor set's points), followed frame to frame.
 // Each point is started at its key-ray's projection at the predicted pose and forward–backward checked.
@@ -59,17 +59,20 @@ private:
   void FollowKlt(const std::vector<cv::Mat>& from_pyramid, const std::vector<cv::Point2f>& from_px,
                  const std::vector<int>& ids, const std::optional<PtzPose>& prediction,
                  const CameraIntrinsics& intrinsics, Correspondences* out, std::vector<char>* kept_mask);
-  // The anchor pyramid warped by scale s about (cx, cy) (cached while s stays within 1 %).
-  const std::vector<cv::Mat>& WarpedAnchors(double s, const CameraIntrinsics& intrinsics);
+  // The anchor pyramid warped to the predicted pose (cached while the warp's linear part stays within
+  // 1 %); nullptr when the anchor frame serves as it is.
+  const std::vector<cv::Mat>* WarpedAnchors(const std::optional<PtzPose>& prediction,
+                                            const CameraIntrinsics& intrinsics);
 
   const KeyRayMap& map_;
   TrackerOptions options_;
 
   std::vector<cv::Mat> pyramid_, prev_pyramid_;
-  // Anchor set: the detection's frame, its pyramid, its pose, and the pyramid warped to the last scale.
+  // Anchor set: the detection's frame, its pyramid, its pose, and the pyramid warped by warp_.
   cv::Mat anchor_gray_, warped_gray_;
   std::vector<cv::Mat> anchor_pyramid_, warped_pyramid_;
-  double warped_scale_ = 0.0; // 0: no warped pyramid
+  cv::Matx33d warp_; // anchor frame -> warped pyramid
+  bool warped_valid_ = false;
   PtzPose anchor_pose_;
   std::vector<cv::Point2f> anchor_px_;
   std::vector<int> anchor_ids_;

@@ -61,6 +61,8 @@ struct Row {
   double median_cpu_ms = 0; // tracker thread CPU time of the median frame
   double p95_cpu_ms = 0;    // ... of the 95th-percentile frame
   double max_cpu_ms = 0;    // ... of the slowest frame
+  double later_cpu_ms = 0;  // mean tracker thread CPU time per frame after the first (relocalisation)
+  double first_cpu_ms = 0;  // the first frame's
   int sift_frames = -1;     // SIFT frames on the tracker thread (-1: not counted)
   std::vector<PtzPose> poses;
   std::vector<bool> ok;
@@ -295,6 +297,10 @@ int main(int argc, char** argv) {
     row.median_cpu_ms = Quantile(frame_cpu, 0.5);
     row.p95_cpu_ms = Quantile(frame_cpu, 0.95);
     row.max_cpu_ms = *std::max_element(frame_cpu.begin(), frame_cpu.end());
+    row.first_cpu_ms = frame_cpu.front();
+    row.later_cpu_ms = frame_cpu.size() > 1 ? (1e3 * (ThreadCpuSeconds() - cpu0) - frame_cpu[0]) /
+                                                  static_cast<double>(frame_cpu.size() - 1)
+                                            : 0.0;
     if (!dump_path.empty()) {
       std::ofstream dump(dump_path + "." + std::to_string(&v - variants.data()) + ".csv");
       dump << "frame,sift,tracked,cpu_ms,true_focal_px,dpan_deg,dtilt_deg,dfocal_pct\n";

@@ -6,11 +6,11 @@
 //     tracked pose; without commands, constant velocity from the last two tracked poses;
 //  2. KLT frames (the fast path): the last detection's inliers (the anchor set), each carrying its
 //     key-ray, are followed with pyramidal Lucas–Kanade from THEIR OWN frame straight into this one (no
-//     frame-to-frame chain, so no drift; across a zoom the anchor frame is first warped by the
-//     predicted scale change, as LK follows translation only), and the previous frame's other inliers
-//     frame to frame (point_follower.h); forward–backward checked, started at the key-ray's projection
-//     at the predicted pose. The pose is solved from these pixel ↔ key-ray pairs, i.e. against the map
-//     every frame, so it cannot drift far;
+//     frame-to-frame chain, so no drift; once the view has zoomed or turned, the anchor frame is first
+//     warped to the predicted pose by the rotation-and-zoom homography, as LK follows translation only), and
+//     the previous frame's other inliers frame to frame (point_follower.h); forward–backward checked, started
+//     at the key-ray's projection at the predicted pose. The pose is solved from these pixel ↔ key-ray pairs,
+//     i.e. against the map every frame, so it cannot drift far;
 //  3. detections: SIFT on a frame, key-rays visible from its pose plus a margin, spatially gated
 //     ratio-test matching, RANSAC. On a schedule (sift_every_frames), when the followed points thin
 //     out, or after a zoom of klt_max_scale_change, they run on the detection thread (the second core;
@@ -68,8 +68,8 @@ struct TrackerOptions {
   int klt_iterations = 30;          // LK iterations per level (stop earlier at 0.01 px steps)
   bool klt_forward_backward = true; // follow back and drop points that do not return
   double klt_max_fb_error_px = 0.5; // forward–backward consistency
-  // LK follows translation only: across a zoom the anchor frame is warped by the predicted scale
-  // change (point_follower.h). A detection is asked of the detection thread once the focal length has
+  // LK follows translation only: across a zoom or turn the anchor frame is warped to the predicted
+  // pose (point_follower.h). A detection is asked of the detection thread once the focal length has
   // changed by klt_max_scale_change (|ln f ratio|) since the anchors' frame; anchors go beyond
   // klt_max_anchor_scale.
   double klt_max_scale_change = 0.1;
