@@ -3,10 +3,14 @@
 #include "ptzmr/util/error.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
+#include <mutex>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <thread>
 
 namespace ptzmr {
 namespace {
@@ -47,6 +51,8 @@ void SiftOptions::Check() const {
   Require(std::isfinite(contrast_threshold) && contrast_threshold >= 0.0,
           "SIFT: contrast_threshold must be a finite number >= 0");
   Require(std::isfinite(edge_threshold) && edge_threshold > 0.0, "SIFT: edge_threshold must be > 0");
+  Require(std::isfinite(detection_scale) && detection_scale > 0.05 && detection_scale <= 1.0,
+          "SIFT: detection_scale must lie in (0.05, 1]");
   Require(low_texture_features >= 0, "SIFT: low_texture_features must be >= 0 (0 = never)");
   Require(std::isfinite(low_texture_contrast_threshold) && low_texture_contrast_threshold >= 0.0,
           "SIFT: low_texture_contrast_threshold must be a finite number >= 0");
@@ -79,10 +85,17 @@ FeatureSet SiftDetector::Detect(const cv::Mat& image, const cv::Mat& mask) {
   features.descriptors = cv::Mat(0, 128, CV_32F);
   if (image.empty())
     return features;
-  const cv::Mat grey = ToGrey8(image);
+  cv::Mat grey = ToGrey8(image);
+  cv::Mat detection_mask = mask;
   if (!mask.empty()) {
     Require(mask.type() == CV_8UC1 && mask.size() == image.size(),
             "SIFT: the mask must be 8-bit, one channel, of the image's size");
+  }
+  const double scale = options_.detection_scale;
+  if (scale < 1.0) {
+    cv::resize(grey, grey, cv::Size(), scale, scale, cv::INTER_AREA);
+    if (!mask.empty())
+      cv::resize(mask, detection_mask, grey.size(), 0.0, 0.0, cv::INTER_NEAREST);
   }
   // A constant image has no extrema; skip the pyramid.
   double min_value = 0.0, max_value = 0.0;
@@ -92,10 +105,10 @@ FeatureSet SiftDetector::Detect(const cv::Mat& image, const cv::Mat& mask) {
 
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
-  sift_->detectAndCompute(grey, mask, keypoints, descriptors);
+  sift_->detectAndCompute(grey, detection_mask, keypoints, descriptors);
   if (low_texture_sift_ && static_cast<int>(keypoints.size()) < options_.low_texture_features) {
     keypoints.clear();
-    low_texture_sift_->detectAndCompute(grey, mask, keypoints, descriptors);
+    low_texture_sift_->detectAndCompute(grey, detection_mask, keypoints, descriptors);
   }
   if (keypoints.empty())
     return features;
@@ -128,6 +141,11 @@ FeatureSet SiftDetector::Detect(const cv::Mat& image, const cv::Mat& mask) {
     cv::KeyPoint keypoint = keypoints[static_cast<std::size_t>(source)];
     keypoint.pt.x -= offset;
     keypoint.pt.y -= offset;
+    if (scale < 1.0) { // pixel centres at integers in both images (CONVENTIONS §1)
+      keypoint.pt.x = static_cast<float>((static_cast<double>(keypoint.pt.x) + 0.5) / scale - 0.5);
+      keypoint.pt.y = static_cast<float>((static_cast<double>(keypoint.pt.y) + 0.5) / scale - 0.5);
+      keypoint.size = static_cast<float>(static_cast<double>(keypoint.size) / scale);
+    }
     features.keypoints.push_back(keypoint);
     descriptors.row(source).copyTo(features.descriptors.row(static_cast<int>(i)));
   }
@@ -137,6 +155,38 @@ FeatureSet SiftDetector::Detect(const cv::Mat& image, const cv::Mat& mask) {
 FeatureSet DetectSift(const cv::Mat& image, const SiftOptions& options, const cv::Mat& mask) {
   SiftDetector detector(options);
   return detector.Detect(image, mask);
+}
+
+std::vector<FeatureSet> DetectSiftEach(const std::vector<cv::Mat>& images, const SiftOptions& options,
+                                       int num_threads) {
+  options.Check();
+  Require(num_threads >= 0, "SIFT: num_threads must not be negative");
+  std::vector<FeatureSet> features(images.size());
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto worker = [&] {
+    try {
+      SiftDetector detector(options);
+      for (std::size_t i = next++; i < images.size(); i = next++)
+        features[i] = detector.Detect(images[i]);
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(failure_mutex);
+      failure = std::current_exception();
+      next = images.size();
+    }
+  };
+  const std::size_t wanted = num_threads > 0 ? static_cast<std::size_t>(num_threads)
+                                             : std::max(1u, std::thread::hardware_concurrency());
+  std::vector<std::thread> threads;
+  for (std::size_t t = 1; t < std::min(wanted, images.size()); ++t)
+    threads.emplace_back(worker);
+  worker();
+  for (std::thread& t : threads)
+    t.join();
+  if (failure)
+    std::rethrow_exception(failure);
+  return features;
 }
 
 } // namespace ptzmr

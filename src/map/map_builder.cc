@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 
@@ -63,7 +64,18 @@ std::vector<cv::Mat> LoadFrames(const ViewFrames& view, cv::Size* size) {
 
 } // namespace
 
+SiftOptions PoseSiftOptions(const MapBuildOptions& options, int image_width) {
+  SiftOptions sift = options.sift;
+  const double min_scale = static_cast<double>(options.pose_detection_min_width) / std::max(image_width, 1);
+  sift.detection_scale = std::min(1.0, std::max(options.pose_detection_scale, min_scale));
+  return sift;
+}
+
 void MapBuildOptions::Check() const {
+  Require(pose_detection_scale > 0.05 && pose_detection_scale <= 1.0,
+          "map: pose_detection_scale must lie in (0.05, 1]");
+  Require(pose_detection_min_width >= 0, "map: pose_detection_min_width must not be negative");
+  Require(num_threads >= 0, "map: num_threads must not be negative");
   background.Check();
   sift.Check();
   poses.Check();
@@ -105,16 +117,18 @@ MapBuildReport BuildMap(const std::filesystem::path& views_dir, const MapBuildOp
   // Stage 2: features and poses.
   auto features_start = Clock::now();
   std::vector<ViewFeatures> views(groups.size());
+  const SiftOptions pose_sift = PoseSiftOptions(options, size.width);
   {
-    Progress progress("SIFT features", groups.size(), options.quiet);
-    SiftDetector detector(options.sift);
+    if (!options.quiet)
+      std::fprintf(stderr, "SIFT features of %zu views (pose stage, scale %.2f)\n", groups.size(),
+                   pose_sift.detection_scale);
+    std::vector<FeatureSet> features = DetectSiftEach(backgrounds, pose_sift, options.num_threads);
     for (std::size_t v = 0; v < groups.size(); ++v) {
-      views[v] = {groups[v].name,     detector.Detect(backgrounds[v]), groups[v].pan_deg, groups[v].tilt_deg,
-                  groups[v].focal_px, RefinementImage(backgrounds[v])};
-      progress.Advance();
+      views[v] = {groups[v].name,     std::move(features[v]), groups[v].pan_deg,
+                  groups[v].tilt_deg, groups[v].focal_px,     RefinementImage(backgrounds[v])};
     }
   }
-  report.timings.features_s = Seconds(features_start);
+  report.timings.pose_features_s = report.timings.features_s = Seconds(features_start);
   ViewPosesOptions pose_options = options.poses;
   pose_options.quiet = options.quiet;
   report.poses = EstimateViewPoses(views, intrinsics, pose_options);
@@ -136,6 +150,16 @@ MapBuildReport BuildMap(const std::filesystem::path& views_dir, const MapBuildOp
     kept_images.push_back(backgrounds[v]);
     kept_poses.push_back(report.poses.poses[v]);
     observations.push_back({std::move(views[v].features), report.poses.poses[v], camera});
+  }
+  // Stage 4 needs every feature at full resolution (the tracker matches against them).
+  if (pose_sift.detection_scale < 1.0) {
+    const auto keyray_features_start = Clock::now();
+    if (!options.quiet)
+      std::fprintf(stderr, "SIFT features of %zu views (key-rays, full resolution)\n", kept_images.size());
+    std::vector<FeatureSet> full = DetectSiftEach(kept_images, options.sift, options.num_threads);
+    for (std::size_t k = 0; k < full.size(); ++k)
+      observations[k].features = std::move(full[k]);
+    report.timings.features_s += Seconds(keyray_features_start);
   }
   report.map.camera = camera;
 

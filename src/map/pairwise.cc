@@ -2,6 +2,7 @@
 
 #include "ptzmr/estimators/rotation_pair.h"
 #include "ptzmr/geometry/angles.h"
+#include "ptzmr/geometry/rotation.h"
 #include "ptzmr/util/error.h"
 
 #include <Eigen/Geometry>
@@ -139,10 +140,63 @@ void PairwiseOptions::Check() const {
   Require(min_focal_width_ratio > 0.0 && max_focal_width_ratio > min_focal_width_ratio,
           "pairwise: bad focal range");
   Require(gate_deg > 0.0 && gate_focal_fraction >= 0.0, "pairwise: bad gate");
+  Require(overlap_margin_deg >= 0.0 && overlap_focal_fraction >= 0.0, "pairwise: bad overlap margin");
   Require(focal_search_threshold_factor >= 1.0, "pairwise: focal_search_threshold_factor must be at least 1");
 }
 
 namespace {
+
+// Indices of the features of `from` that the readings put inside view `to`, grown by margin_px.
+std::vector<int> InsideOther(const FeatureSet& from, const PtzPose& from_reading, const PtzPose& to_reading,
+                             const CameraIntrinsics& intrinsics, double margin_px) {
+  std::vector<int> inside;
+  const Eigen::Matrix3d to_from = MountFromCam(to_reading.pan_rad, to_reading.tilt_rad).transpose() *
+                                  MountFromCam(from_reading.pan_rad, from_reading.tilt_rad);
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    const Eigen::Vector2d p = from.Pixel(i);
+    const Eigen::Vector3d ray =
+        to_from * Eigen::Vector3d((p.x() - intrinsics.cx) / from_reading.focal_px,
+                                  (p.y() - intrinsics.cy) / from_reading.focal_px, 1.0);
+    if (ray.z() <= 0.0)
+      continue;
+    const double x = intrinsics.cx + to_reading.focal_px * ray.x() / ray.z();
+    const double y = intrinsics.cy + to_reading.focal_px * ray.y() / ray.z();
+    if (x >= -margin_px && y >= -margin_px && x <= intrinsics.width - 1 + margin_px &&
+        y <= intrinsics.height - 1 + margin_px) {
+      inside.push_back(static_cast<int>(i));
+    }
+  }
+  return inside;
+}
+
+cv::Mat Rows(const cv::Mat& descriptors, const std::vector<int>& rows) {
+  cv::Mat out(static_cast<int>(rows.size()), descriptors.cols, descriptors.type());
+  for (std::size_t k = 0; k < rows.size(); ++k)
+    descriptors.row(rows[k]).copyTo(out.row(static_cast<int>(k)));
+  return out;
+}
+
+// Ratio-test matches between the features of a and b inside the predicted overlap (restrict_to_overlap).
+std::vector<Match> OverlapMatches(const FeatureSet& a, const FeatureSet& b,
+                                  const CameraIntrinsics& intrinsics, const PairwiseOptions& options,
+                                  const PtzPose& reading_a, const PtzPose& reading_b) {
+  const double half_diagonal = 0.5 * std::hypot(intrinsics.width, intrinsics.height);
+  auto margin = [&](const PtzPose& to) {
+    return to.focal_px * DegToRad(options.overlap_margin_deg) +
+           options.overlap_focal_fraction * half_diagonal;
+  };
+  const std::vector<int> in_a = InsideOther(a, reading_a, reading_b, intrinsics, margin(reading_b));
+  const std::vector<int> in_b = InsideOther(b, reading_b, reading_a, intrinsics, margin(reading_a));
+  if (in_a.empty() || in_b.empty())
+    return {};
+  std::vector<Match> matches =
+      MatchDescriptors(Rows(a.descriptors, in_a), Rows(b.descriptors, in_b), options.match);
+  for (Match& m : matches) {
+    m.query = in_a[static_cast<std::size_t>(m.query)];
+    m.train = in_b[static_cast<std::size_t>(m.train)];
+  }
+  return matches;
+}
 
 // Putative matches: gated by the readings when given, by the ratio test over all features otherwise.
 std::vector<Match> PutativeMatches(const FeatureSet& a, const FeatureSet& b,
@@ -151,6 +205,8 @@ std::vector<Match> PutativeMatches(const FeatureSet& a, const FeatureSet& b,
                                    const std::optional<PtzPose>& reading_b) {
   if (!reading_a || !reading_b)
     return MatchDescriptors(a.descriptors, b.descriptors, options.match);
+  if (!options.gate_with_readings)
+    return OverlapMatches(a, b, intrinsics, options, *reading_a, *reading_b);
   const double half_diagonal = 0.5 * std::hypot(intrinsics.width, intrinsics.height);
   GatedMatchOptions gated;
   gated.gate_radius_px =
@@ -198,9 +254,10 @@ PairwiseResult EstimatePairwise(const FeatureSet& a, const FeatureSet& b, const 
   if (a.size() < 3 || b.size() < 3)
     return {};
   const bool gate = options.gate_with_readings && reading_a && reading_b;
+  const bool restrict = options.restrict_to_overlap && reading_a && reading_b;
   PairwiseResult result = EstimateFromMatches(
       a, b, intrinsics, focal_a_guess_px, focal_b_guess_px, options,
-      PutativeMatches(a, b, intrinsics, options, gate ? reading_a : std::nullopt, reading_b));
+      PutativeMatches(a, b, intrinsics, options, gate || restrict ? reading_a : std::nullopt, reading_b));
   if (result.success || !gate)
     return result;
   return EstimateFromMatches(a, b, intrinsics, focal_a_guess_px, focal_b_guess_px, options,

@@ -95,7 +95,41 @@ template <typename Body> void ParallelFor(std::size_t count, int num_threads, co
     t.join();
 }
 
-// Step 5: every inlier of every verified pair by patch alignment (match_refine.h).
+// Up to max_count of the inliers (indices into inliers), spread over a grid of view a's image:
+// the cells are visited in turn, each giving its next inlier (inliers come strongest first).
+std::vector<std::size_t> SpreadSubset(const std::vector<std::pair<int, int>>& inliers, const FeatureSet& fa,
+                                      const CameraIntrinsics& intrinsics, const ViewPosesOptions& options) {
+  std::vector<std::size_t> chosen;
+  const std::size_t max_count = static_cast<std::size_t>(options.max_refined_per_pair);
+  if (max_count == 0 || inliers.size() <= max_count) {
+    for (std::size_t k = 0; k < inliers.size(); ++k)
+      chosen.push_back(k);
+    return chosen;
+  }
+  const int cols = options.refine_grid_cols, rows = options.refine_grid_rows;
+  std::vector<std::vector<std::size_t>> cells(static_cast<std::size_t>(cols * rows));
+  for (std::size_t k = 0; k < inliers.size(); ++k) {
+    const Eigen::Vector2d p = fa.Pixel(static_cast<std::size_t>(inliers[k].first));
+    const int cx = std::clamp(static_cast<int>(p.x() * cols / intrinsics.width), 0, cols - 1);
+    const int cy = std::clamp(static_cast<int>(p.y() * rows / intrinsics.height), 0, rows - 1);
+    cells[static_cast<std::size_t>(cy * cols + cx)].push_back(k);
+  }
+  for (std::size_t round = 0; chosen.size() < max_count; ++round) {
+    bool any = false;
+    for (const auto& cell : cells) {
+      if (round < cell.size() && chosen.size() < max_count) {
+        chosen.push_back(cell[round]);
+        any = true;
+      }
+    }
+    if (!any)
+      break;
+  }
+  return chosen;
+}
+
+// Step 5: the inliers of every verified pair (a spread subset, see options) by patch alignment
+// (match_refine.h).
 void RefinePairs(const std::vector<ViewFeatures>& views, const CameraIntrinsics& intrinsics,
                  const ViewPosesOptions& options, ViewPosesReport* report) {
   if (!options.refine_matches || !intrinsics.distortion.IsZero())
@@ -111,8 +145,10 @@ void RefinePairs(const std::vector<ViewFeatures>& views, const CameraIntrinsics&
     const ViewFeatures& vb = views[static_cast<std::size_t>(e.view_b)];
     const PairGeometry geometry{e.result.cam_a_from_cam_b, e.result.focal_a_px, e.result.focal_b_px};
     std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> refined;
-    refined.reserve(e.result.inliers.size());
-    for (const auto& [ia, ib] : e.result.inliers) {
+    const std::vector<std::size_t> subset = SpreadSubset(e.result.inliers, va.features, intrinsics, options);
+    refined.reserve(subset.size());
+    for (const std::size_t s : subset) {
+      const auto& [ia, ib] = e.result.inliers[s];
       const RefinedMatch r = RefineMatch(va.image, vb.image, intrinsics, geometry,
                                          va.features.Pixel(static_cast<std::size_t>(ia)),
                                          vb.features.Pixel(static_cast<std::size_t>(ib)), options.refine);
@@ -120,8 +156,8 @@ void RefinePairs(const std::vector<ViewFeatures>& views, const CameraIntrinsics&
         refined.emplace_back(r.pixel_a, r.pixel_b);
     }
     if (static_cast<double>(refined.size()) >=
-            options.min_refined_fraction * static_cast<double>(e.result.inliers.size()) &&
-        static_cast<int>(refined.size()) >= options.pairwise.min_inliers) {
+            options.min_refined_fraction * static_cast<double>(subset.size()) &&
+        static_cast<int>(refined.size()) >= options.min_refined_matches) {
       refined_count[k] = static_cast<int>(refined.size());
       e.refined = std::move(refined);
     }
@@ -140,12 +176,15 @@ void ViewPosesOptions::Check() const {
   refine.Check();
   Require(min_refined_fraction >= 0.0 && min_refined_fraction <= 1.0,
           "view poses: min_refined_fraction must lie in [0, 1]");
+  Require(min_refined_matches >= 3, "view poses: min_refined_matches must be at least 3");
   Require(overlap_margin_deg >= 0.0, "view poses: overlap_margin_deg must not be negative");
   Require(focal_reading_tolerance >= 0.0 && focal_reading_tolerance < 1.0,
           "view poses: focal_reading_tolerance must lie in [0, 1)");
   Require(min_features >= 3, "view poses: min_features must be at least 3");
   Require(num_threads >= 0, "view poses: num_threads must not be negative");
   Require(max_matching_features >= 0, "view poses: max_matching_features must not be negative");
+  Require(max_refined_per_pair >= 0, "view poses: max_refined_per_pair must not be negative");
+  Require(refine_grid_cols >= 1 && refine_grid_rows >= 1, "view poses: the refinement grid needs a cell");
 }
 
 std::vector<std::pair<int, int>> CandidatePairs(const std::vector<ViewFeatures>& views,

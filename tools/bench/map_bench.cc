@@ -31,6 +31,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/stitching.hpp>
@@ -44,9 +45,17 @@ double Seconds(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
+// CPU time of the whole process (every thread, OpenCV's and Ceres' pools included).
+double CpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 struct Result {
   std::string method;
-  double seconds = 0.0;
+  double seconds = 0.0;                        // wall
+  double cpu_seconds = 0.0;                    // process CPU time (all threads)
   std::map<std::string, ptzmr::PtzPose> poses; // kept views
 };
 
@@ -122,32 +131,38 @@ std::map<std::string, ptzmr::PtzPose> FromOpenCv(const std::vector<cv::detail::C
   return poses;
 }
 
+// Stage 2 as BuildMap runs it (map_builder.cc): SIFT at the pose detection scale over the views in
+// parallel, then EstimateViewPoses; `map` holds the map builder's options (the bench's flags only
+// override its pose detection scale and refinement cap).
 Result RunPtzmr(const std::vector<cv::Mat>& images, const std::vector<std::string>& names,
-                const std::vector<ptzmr::ViewRow>& readings) {
-  Result r{"ptzmr", 0.0, {}};
+                const std::vector<ptzmr::ViewRow>& readings, const ptzmr::MapBuildOptions& map) {
+  Result r{"ptzmr", 0.0, 0.0, {}};
   const auto start = Clock::now();
+  const double cpu_start = CpuSeconds();
+  const ptzmr::SiftOptions sift = ptzmr::PoseSiftOptions(map, images[0].cols);
+  std::vector<ptzmr::FeatureSet> features = ptzmr::DetectSiftEach(images, sift, map.num_threads);
   std::vector<ptzmr::ViewFeatures> views(images.size());
-  ptzmr::SiftDetector detector{ptzmr::MapBuildOptions().sift};
   for (std::size_t i = 0; i < images.size(); ++i) {
     views[i] = {names[i],
-                detector.Detect(images[i]),
+                std::move(features[i]),
                 readings[i].pan_deg,
                 readings[i].tilt_deg,
                 readings[i].focal_px,
                 ptzmr::RefinementImage(images[i])};
   }
+  const double sift_seconds = Seconds(start);
   const auto intrinsics = ptzmr::CameraIntrinsics::Centered(images[0].cols, images[0].rows);
-  ptzmr::ViewPosesOptions options;
+  ptzmr::ViewPosesOptions options = map.poses;
   options.bundle.num_threads = 2;
   const ptzmr::ViewPosesReport report = ptzmr::EstimateViewPoses(views, intrinsics, options);
   r.seconds = Seconds(start);
+  r.cpu_seconds = CpuSeconds() - cpu_start;
   std::printf(
-      "ptzmr stages: sift %.3f s, pairs %.3f s (%d candidates, %d verified), refine %.3f s (%d matches), "
-      "bundle %.3f s (%d matches, %d iterations, rms %.3f px)\n",
-      r.seconds - report.pairwise_seconds - report.refine_seconds - report.bundle_seconds,
-      report.pairwise_seconds, report.num_candidate_pairs, report.num_verified_pairs, report.refine_seconds,
-      report.num_refined_matches, report.bundle_seconds, report.bundle.num_matches, report.bundle.iterations,
-      report.bundle.final_rms_px);
+      "ptzmr stages: sift %.3f s (scale %.2f), pairs %.3f s (%d candidates, %d verified), refine %.3f s "
+      "(%d pairs, %d matches), bundle %.3f s (%d matches, %d iterations, rms %.3f px)\n",
+      sift_seconds, sift.detection_scale, report.pairwise_seconds, report.num_candidate_pairs,
+      report.num_verified_pairs, report.refine_seconds, report.num_refined_pairs, report.num_refined_matches,
+      report.bundle_seconds, report.bundle.num_matches, report.bundle.iterations, report.bundle.final_rms_px);
   for (const ptzmr::DroppedView& d : report.dropped)
     std::printf("ptzmr dropped %s: %s\n", d.name.c_str(), d.reason.c_str());
   for (std::size_t i = 0; i < images.size(); ++i)
@@ -158,14 +173,16 @@ Result RunPtzmr(const std::vector<cv::Mat>& images, const std::vector<std::strin
 
 Result RunStitcher(const std::vector<cv::Mat>& images, const std::vector<std::string>& names,
                    const std::map<std::string, ptzmr::ViewPoseRow>& truth) {
-  Result r{"cv-stitcher", 0.0, {}};
+  Result r{"cv-stitcher", 0.0, 0.0, {}};
   const auto start = Clock::now();
+  const double cpu_start = CpuSeconds();
   cv::Ptr<cv::Stitcher> stitcher = cv::Stitcher::create(cv::Stitcher::PANORAMA);
   stitcher->setFeaturesFinder(cv::SIFT::create());
   stitcher->setBundleAdjuster(cv::makePtr<cv::detail::BundleAdjusterRay>());
   stitcher->setRegistrationResol(cv::Stitcher::ORIG_RESOL);
   const cv::Stitcher::Status status = stitcher->estimateTransform(images);
   r.seconds = Seconds(start);
+  r.cpu_seconds = CpuSeconds() - cpu_start;
   if (status == cv::Stitcher::OK)
     r.poses = FromOpenCv(stitcher->cameras(), stitcher->component(), names, truth);
   return r;
@@ -174,8 +191,9 @@ Result RunStitcher(const std::vector<cv::Mat>& images, const std::vector<std::st
 Result RunDetail(const std::vector<cv::Mat>& images, const std::vector<std::string>& names,
                  const std::map<std::string, ptzmr::ViewPoseRow>& truth) {
   using namespace cv::detail;
-  Result r{"cv-detail", 0.0, {}};
+  Result r{"cv-detail", 0.0, 0.0, {}};
   const auto start = Clock::now();
+  const double cpu_start = CpuSeconds();
   std::vector<ImageFeatures> features(images.size());
   cv::Ptr<cv::Feature2D> finder = cv::SIFT::create();
   computeImageFeatures(finder, images, features);
@@ -212,12 +230,14 @@ Result RunDetail(const std::vector<cv::Mat>& images, const std::vector<std::stri
       cameras[i].R = rmats[i];
   }
   r.seconds = Seconds(start);
+  r.cpu_seconds = CpuSeconds() - cpu_start;
   if (ok)
     r.poses = FromOpenCv(cameras, indices, names, truth);
   return r;
 }
 
-void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_detail) {
+void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_detail,
+                const ptzmr::MapBuildOptions& map) {
   const std::vector<ptzmr::ViewRow> rows = ptzmr::ReadViews(dir / "views.csv");
   const std::vector<ptzmr::ViewPoseRow> truth_rows = ptzmr::ReadViewPoses(dir / "truth.csv");
   std::map<std::string, ptzmr::ViewPoseRow> truth;
@@ -239,7 +259,7 @@ void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_
     images.push_back(ptzmr::MedianBackground(frames[name]));
 
   std::vector<Result> results;
-  results.push_back(RunPtzmr(images, names, readings));
+  results.push_back(RunPtzmr(images, names, readings, map));
   if (with_stitcher)
     results.push_back(RunStitcher(images, names, truth));
   if (with_detail)
@@ -247,21 +267,23 @@ void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_
 
   std::printf("\n%s: %zu views of %dx%d\n", dir.string().c_str(), images.size(), images[0].cols,
               images[0].rows);
-  std::printf("%-12s %6s %9s %10s %10s %10s %10s %10s %10s\n", "method", "kept", "time_s", "pan_med°",
-              "pan_max°", "tilt_med°", "tilt_max°", "focal_med%", "focal_max%");
+  std::printf("%-12s %6s %9s %9s %10s %10s %10s %10s %10s %10s\n", "method", "kept", "wall_s", "cpu_s",
+              "pan_med°", "pan_max°", "tilt_med°", "tilt_max°", "focal_med%", "focal_max%");
   std::vector<Errors> errors;
   for (const Result& r : results) {
     const Errors e = Evaluate(r, truth_rows);
     errors.push_back(e);
-    std::printf("%-12s %3d/%-3zu %9.3f %10.5f %10.5f %10.5f %10.5f %10.4f %10.4f\n", r.method.c_str(),
-                e.compared, images.size(), r.seconds, e.median_pan, e.max_pan, e.median_tilt, e.max_tilt,
-                e.median_focal, e.max_focal);
+    std::printf("%-12s %3d/%-3zu %9.3f %9.3f %10.5f %10.5f %10.5f %10.5f %10.4f %10.4f\n", r.method.c_str(),
+                e.compared, images.size(), r.seconds, r.cpu_seconds, e.median_pan, e.max_pan, e.median_tilt,
+                e.max_tilt, e.median_focal, e.max_focal);
   }
   for (std::size_t k = 1; k < results.size(); ++k) {
     const Errors& o = errors[k];
     std::printf(
-        "ptzmr vs %-11s: %.1fx faster, pan median error %.3f of it, max %.3f of it, tilt median %.3f of it\n",
+        "ptzmr vs %-11s: %.1fx faster (wall), %.1fx less CPU, pan median error %.3f of it, max %.3f of it, "
+        "tilt median %.3f of it\n",
         results[k].method.c_str(), results[k].seconds / results[0].seconds,
+        results[k].cpu_seconds / results[0].cpu_seconds,
         o.median_pan > 0 ? errors[0].median_pan / o.median_pan : 0.0,
         o.max_pan > 0 ? errors[0].max_pan / o.max_pan : 0.0,
         o.median_tilt > 0 ? errors[0].median_tilt / o.median_tilt : 0.0);
@@ -277,10 +299,22 @@ int main(int argc, char** argv) {
   app.add_option("--views", dirs, "DATASET/background folders (views.csv, truth.csv, frames)")->required();
   app.add_flag("--no-stitcher", no_stitcher, "Skip the cv::Stitcher column (slow on many views)");
   app.add_flag("--no-detail", no_detail, "Skip the cv-detail column (for a quick look at ptzmr alone)");
+  ptzmr::MapBuildOptions map;
+  app.add_option("--pose-scale", map.pose_detection_scale,
+                 "ptzmr: SIFT scale of the pose stage (never below --pose-min-width pixels across)")
+      ->capture_default_str();
+  app.add_option("--pose-min-width", map.pose_detection_min_width, "ptzmr: see --pose-scale")
+      ->capture_default_str();
+  app.add_option("--max-refined", map.poses.max_refined_per_pair,
+                 "ptzmr: inliers refined per pair, spread over the image (0 = all)")
+      ->capture_default_str();
+  app.add_option("--max-matching", map.poses.max_matching_features,
+                 "ptzmr: strongest features matched per view (0 = all)")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
     for (const auto& d : dirs)
-      RunDataset(d, !no_stitcher, !no_detail);
+      RunDataset(d, !no_stitcher, !no_detail, map);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ptzmr_map_bench: error: %s\n", e.what());
     return 1;

@@ -40,6 +40,10 @@ struct SiftOptions {
   // of a real panorama: 13–36 at 0.04, 116–253 at 0.01). Off by default; the map builder turns it on.
   int low_texture_features = 0;
   double low_texture_contrast_threshold = 0.01;
+  // Detect on the image resized by this factor (INTER_AREA; 1 = full resolution) and report keypoints
+  // in full-resolution pixels (x = (x_small + 0.5) / scale − 0.5, size / scale). About 1/scale² less
+  // work; for the map's pose stage, whose matches are then refined at full resolution (match_refine.h).
+  double detection_scale = 1.0;
   // Subtract kOpenCvSiftKeypointOffsetPx from x and y of every keypoint (see the file comment).
   bool correct_keypoint_offset = true;
 
@@ -67,6 +71,11 @@ struct FeatureSet {
 // Returns at most options.max_features keypoints, strongest first. An empty or featureless image gives
 // an empty set. Throws Error on an image type or mask it cannot use; options are Check()ed.
 FeatureSet DetectSift(const cv::Mat& image, const SiftOptions& options, const cv::Mat& mask = cv::Mat());
+
+// DetectSift of every image, on up to num_threads threads (0 = hardware concurrency), one detector per
+// thread (cv::SIFT is only partly parallel inside). Results in image order.
+std::vector<FeatureSet> DetectSiftEach(const std::vector<cv::Mat>& images, const SiftOptions& options,
+                                       int num_threads = 0);
 
 // The same with a detector kept between calls (saves re-creating cv::SIFT per frame). Not thread-safe:
 // use one per thread.

@@ -34,6 +34,13 @@ struct MapBuildOptions {
   bool consensus_backgrounds = true; // stage 2b (frames are read a second time)
   bool make_panorama = true;         // stage 3 (the map is usable for tracking without it)
   bool quiet = true;                 // no progress output
+  // Stage 2 detects on the backgrounds resized by pose_detection_scale, but never below
+  // pose_detection_min_width pixels across: its matches are refined at full resolution by patch
+  // alignment (match_refine.h), so the poses keep their accuracy at a quarter of SIFT's cost. Stage 4
+  // (key-rays) detects at full resolution with `sift` (the tracker matches against those).
+  double pose_detection_scale = 0.5;
+  int pose_detection_min_width = 320;
+  int num_threads = 0; // SIFT over views in parallel; 0 = hardware concurrency
 
   // SIFT of the map: low-texture views are detected again at a lower contrast threshold (sift.h),
   // so that views of sky over a thin band of land still verify their pairs.
@@ -42,15 +49,16 @@ struct MapBuildOptions {
 };
 
 struct MapBuildTimings {
-  double load_s = 0.0;       // reading the frames
-  double background_s = 0.0; // stage 1
-  double features_s = 0.0;   // stage 2: SIFT
-  double pairwise_s = 0.0;   // stage 2: matching and pairwise rotations
-  double refine_s = 0.0;     // stage 2: match refinement
-  double bundle_s = 0.0;     // stage 2: bundle adjustment
-  double consensus_s = 0.0;  // stage 2b
-  double panorama_s = 0.0;   // stage 3
-  double keyrays_s = 0.0;    // stage 4
+  double load_s = 0.0;          // reading the frames
+  double background_s = 0.0;    // stage 1
+  double features_s = 0.0;      // SIFT of stage 2 and of stage 4 (full resolution)
+  double pose_features_s = 0.0; // of which stage 2
+  double pairwise_s = 0.0;      // stage 2: matching and pairwise rotations
+  double refine_s = 0.0;        // stage 2: match refinement
+  double bundle_s = 0.0;        // stage 2: bundle adjustment
+  double consensus_s = 0.0;     // stage 2b
+  double panorama_s = 0.0;      // stage 3
+  double keyrays_s = 0.0;       // stage 4
   double total_s = 0.0;
 };
 
@@ -63,6 +71,10 @@ struct MapBuildReport {
   int num_frames = 0;
   MapBuildTimings timings;
 };
+
+// The SIFT options of stage 2 for views `image_width` pixels across (options.sift at the pose
+// detection scale; see MapBuildOptions).
+SiftOptions PoseSiftOptions(const MapBuildOptions& options, int image_width);
 
 // Builds the map from DATASET/background (views.csv and its frames). Throws Error on bad input (a
 // missing or unreadable views.csv or frame, frames of different sizes, fewer than two poseable views).

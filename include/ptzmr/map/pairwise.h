@@ -24,7 +24,10 @@
 namespace ptzmr {
 
 struct PairwiseOptions {
-  MatchOptions match; // ratio test (0.8) and the matcher (FLANN by default here)
+  // Ratio test (0.8), exact brute-force matching: on the few hundred features of a predicted overlap
+  // it is faster than building a FLANN index per pair (measured: 0.30 s against 0.47 s of CPU for the
+  // 41 pairs of 10 views at 640×360, detected at half scale).
+  MatchOptions match;
   // Inlier threshold on the angle between the two rays, in pixels (after the refinement).
   double inlier_threshold_px = 3.0;
   // RANSAC's threshold is inlier_threshold_px times this (focal readings may be a few per cent off).
@@ -48,11 +51,18 @@ struct PairwiseOptions {
   // verification, the pair is matched again without the gate. Off by default: measured on `ptzmr synth`
   // data it is faster but less accurate (aligned pan median 0.0048° against 0.0016° ungated).
   bool gate_with_readings = false;
+  // With full readings of both views (and no gate), only the features that the readings put inside
+  // the other view, grown by overlap_margin_deg · f + overlap_focal_fraction · half diagonal (reading
+  // errors), are matched: a view pair overlaps by 20–60 %, so this matches a fraction of the features
+  // at a fraction of the cost, with fewer ambiguous matches. Readings off by more than the margin lose
+  // matches near the edge of the overlap only.
+  bool restrict_to_overlap = true;
+  double overlap_margin_deg = 3.0;
+  double overlap_focal_fraction = 0.1;
   double gate_deg = 2.5;
   double gate_focal_fraction = 0.08;
   std::uint64_t seed = 0;
 
-  PairwiseOptions() { match.type = MatcherType::kFlann; }
   void Check() const;
 };
 

@@ -53,8 +53,18 @@ struct ViewPosesOptions {
   // Step 5 (only where every view has an image and the lens has no distortion).
   bool refine_matches = true;
   MatchRefineOptions refine;
-  // A pair keeps its SIFT positions when fewer than this fraction of its inliers refine.
+  // At most this many inliers of a pair are refined (0 = all), spread over the image of view a (a
+  // grid of refine_grid_cols × refine_grid_rows cells, taken in turn); the bundle then uses the refined
+  // ones only. Bounds the refinement's cost on large sets; on views detected at half scale (100–300
+  // inliers a pair) 300 gives the poses of refining all, 100 raised the common tilt error of 8 Puy de
+  // Sancy views from 0.002° to 0.005° (ptzmr_map_bench --max-refined).
+  int max_refined_per_pair = 300;
+  int refine_grid_cols = 8, refine_grid_rows = 6;
+  // A pair keeps its SIFT positions when fewer than this fraction of its (chosen) inliers refine,
+  // or fewer than min_refined_matches (a handful of sub-pixel matches fix a pair better
+  // than its SIFT positions, which carry the perspective bias above).
   double min_refined_fraction = 0.3;
+  int min_refined_matches = 6;
   int num_threads = 0; // pairwise matching threads; 0 = hardware concurrency
   bool quiet = true;   // no progress bar
 
@@ -64,8 +74,8 @@ struct ViewPosesOptions {
 struct PairEdge {
   int view_a = 0, view_b = 0;
   PairwiseResult result;
-  // Refined pixels of result.inliers (same order; empty where the pair was not refined), and how
-  // many of them were kept (refined ones only, when the pair was refined).
+  // Refined pixels of the refined inliers (a spread subset of result.inliers, see
+  // max_refined_per_pair; empty where the pair was not refined).
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> refined;
 };
 
