@@ -66,6 +66,22 @@ TEST(SiftOffset, MirrorSymmetryHoldsWithCorrection) {
   }
 }
 
+// Detection at a reduced scale (the map's pose stage) reports full-resolution pixels: x + x′ = W − 1
+// holds as well. Fails by −1 px if the mapping (x + 0.5) / scale − 0.5 loses its half-pixel terms.
+TEST(SiftOffset, MirrorSymmetryHoldsAtReducedDetectionScale) {
+  for (const Texture& texture : Textures()) {
+    SiftOptions options = AllFeatures(true);
+    options.detection_scale = 0.5;
+    const MirrorSums sums = MeasureMirror(texture.image, options);
+    SCOPED_TRACE(texture.name);
+    EXPECT_GT(sums.features, 150u);
+    EXPECT_GT(sums.pairs_x, sums.features * 3 / 4);
+    EXPECT_GT(sums.pairs_y, sums.features * 3 / 4);
+    EXPECT_NEAR(sums.x, 0.0, 0.04);
+    EXPECT_NEAR(sums.y, 0.0, 0.04);
+  }
+}
+
 // The raw OpenCV 4.6 detector: x + x′ = W − 1 + 0.5, i.e. +0.25 px per keypoint. If OpenCV ever fixes
 // this, the test fails and kOpenCvSiftKeypointOffsetPx must be revisited.
 TEST(SiftOffset, RawOpenCvKeypointsSitAQuarterPixelOff) {
