@@ -240,27 +240,51 @@ cv::Mat ConsensusBackground(const std::vector<cv::Mat>& frames, const std::vecto
   // would spread). This decides per region rather than per pixel, as the deghosting of Uyttendaele
   // et al. 2001 does with its regions of difference.
   if (cv::countNonZero(ambiguous) > 0) {
+    // An occluder agreeing by chance with a dark or bright grain of textured ground leaves specks of
+    // agreement inside an ambiguous region: the region is closed over them, and only agreed pixels
+    // a few pixels away from any ambiguous one are references.
+    constexpr int kRegionRadius = 7;
+    const cv::Mat box = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5));
+    cv::morphologyEx(ambiguous, ambiguous, cv::MORPH_CLOSE, box);
+    cv::Mat reference;
+    cv::erode(ambiguous == 0, reference, box);
+    doubt |= ambiguous;
     const cv::Mat decided = out.clone();
+    // Per source (own frame k, or warped image j at n_own + j): the share of the agreed pixels near
+    // an ambiguous pixel that its sample matches.
+    const std::size_t sources = n_own + others.size();
+    std::vector<cv::Mat> score(sources);
+    for (cv::Mat& m : score)
+      m = cv::Mat::zeros(size, CV_32F);
     cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
       std::vector<Sample> samples(max_samples);
       std::vector<float> closest(max_samples);
       std::vector<int> frequency(max_samples);
+      std::vector<std::size_t> source(max_samples);
       for (int y = rows.start; y < rows.end; ++y) {
         const uchar* a = ambiguous.ptr<uchar>(y);
-        auto* dst = out.ptr<cv::Vec3b>(y);
         for (int x = 0; x < size.width; ++x) {
           if (a[x] == 0)
             continue;
           const std::size_t n = GatherSamples(frames, others, other_valid, y, x, &samples);
+          for (std::size_t i = 0, j = 0; i < n; ++i) {
+            if (i < n_own) {
+              source[i] = i;
+              continue;
+            }
+            while (other_valid[j].ptr<uchar>(y)[x] == 0)
+              ++j;
+            source[i] = n_own + j++;
+          }
           int agreed = 0;
           for (int radius = 4; radius <= 32 && agreed == 0; radius *= 2) {
             std::fill(closest.begin(), closest.end(), std::numeric_limits<float>::infinity());
             std::fill(frequency.begin(), frequency.end(), 0);
             for (int v = std::max(0, y - radius); v <= std::min(size.height - 1, y + radius); ++v) {
-              const uchar* av = ambiguous.ptr<uchar>(v);
+              const uchar* rv = reference.ptr<uchar>(v);
               const cv::Vec3b* dv = decided.ptr<cv::Vec3b>(v);
               for (int u = std::max(0, x - radius); u <= std::min(size.width - 1, x + radius); ++u) {
-                if (av[u] != 0)
+                if (rv[u] == 0)
                   continue;
                 ++agreed;
                 const Sample b = {static_cast<float>(dv[u][0]), static_cast<float>(dv[u][1]),
@@ -273,15 +297,42 @@ cv::Mat ConsensusBackground(const std::vector<cv::Mat>& frames, const std::vecto
               }
             }
           }
-          if (agreed == 0)
-            continue; // nothing agreed near: the median stays
-          std::size_t best = 0;
-          for (std::size_t i = 1; i < n; ++i) {
-            if (frequency[i] > frequency[best] ||
-                (frequency[i] == frequency[best] && closest[i] < closest[best]))
-              best = i;
+          for (std::size_t i = 0; i < n && agreed > 0; ++i) {
+            // Closeness only breaks ties (it is below one agreed pixel's share).
+            score[source[i]].ptr<float>(y)[x] =
+                (static_cast<float>(frequency[i]) - closest[i] / 1024.0f) / static_cast<float>(agreed);
           }
-          Store(samples[best], &dst[x]);
+        }
+      }
+    });
+    // The scores summed over a window of the region, so one source wins over whole parts of it
+    // rather than pixel by pixel (an occluder matches a dark grain here and there, the scene all
+    // along).
+    for (cv::Mat& m : score)
+      cv::boxFilter(m, m, CV_32F, cv::Size(2 * kRegionRadius + 1, 2 * kRegionRadius + 1), cv::Point(-1, -1),
+                    false);
+    cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
+      for (int y = rows.start; y < rows.end; ++y) {
+        const uchar* a = ambiguous.ptr<uchar>(y);
+        auto* dst = out.ptr<cv::Vec3b>(y);
+        for (int x = 0; x < size.width; ++x) {
+          if (a[x] == 0)
+            continue;
+          std::size_t best = 0;
+          float best_score = -std::numeric_limits<float>::infinity();
+          for (std::size_t src = 0; src < sources; ++src) {
+            if (src >= n_own && other_valid[src - n_own].ptr<uchar>(y)[x] == 0)
+              continue;
+            const float value = score[src].ptr<float>(y)[x];
+            if (value > best_score) {
+              best_score = value;
+              best = src;
+            }
+          }
+          if (best_score == 0.0f)
+            continue; // nothing agreed near: the median stays
+          dst[x] =
+              best < n_own ? frames[best].ptr<cv::Vec3b>(y)[x] : others[best - n_own].ptr<cv::Vec3b>(y)[x];
         }
       }
     });

@@ -108,9 +108,9 @@ int OccluderBlobs(const cv::Mat& image, const cv::Mat& clean, const cv::Mat& mas
 }
 
 // Pixels of view `view` whose ray some frame of some view saw clean (within the blob threshold of its
-// own clean render, away from an occluder's edge), through the exact warp at the truth poses. Where
-// every frame that saw a ray had an occluder on it (cars crowd the ground strip of low corner views)
-// no method can know the scene, so the check leaves those pixels out (and bounds how many there are).
+// own clean render in every channel, away from an occluder's edge), through the exact warp at the truth
+// poses. Where every frame that saw a ray had an occluder on it (cars crowd the ground strip of low corner
+// views) no method can know the scene, so the check leaves those pixels out (and bounds how many there are).
 cv::Mat SeenClean(const ViewPoseRow& view, const std::vector<ViewPoseRow>& truth,
                   const std::map<std::string, std::vector<std::string>>& files, const cv::Mat& source,
                   const std::filesystem::path& views_dir, const CameraIntrinsics& intrinsics) {
@@ -118,13 +118,15 @@ cv::Mat SeenClean(const ViewPoseRow& view, const std::vector<ViewPoseRow>& truth
   cv::Mat seen = cv::Mat::zeros(intrinsics.height, intrinsics.width, CV_8U);
   for (const ViewPoseRow& w : truth) {
     const PtzPose from = PtzPose::FromDegrees(w.pan_deg, w.tilt_deg, w.focal_px);
-    cv::Mat clean_grey;
-    cv::cvtColor(RenderView(source, from, intrinsics), clean_grey, cv::COLOR_BGR2GRAY);
+    const cv::Mat clean = RenderView(source, from, intrinsics);
     for (const std::string& file : files.at(w.view)) {
-      cv::Mat frame_grey, diff, ok;
-      cv::cvtColor(cv::imread((views_dir / file).string(), cv::IMREAD_COLOR), frame_grey, cv::COLOR_BGR2GRAY);
-      cv::absdiff(frame_grey, clean_grey, diff);
-      cv::erode(diff <= 40, ok, cv::Mat(), cv::Point(-1, -1), 2);
+      // Clean in every channel: a grey car on beige grass is no view of the grass.
+      cv::Mat diff, largest, ok;
+      cv::absdiff(cv::imread((views_dir / file).string(), cv::IMREAD_COLOR), clean, diff);
+      std::vector<cv::Mat> channels;
+      cv::split(diff, channels);
+      largest = cv::max(channels[0], cv::max(channels[1], channels[2]));
+      cv::erode(largest <= 40, ok, cv::Mat(), cv::Point(-1, -1), 2);
       cv::Mat ok3, warped, valid;
       cv::cvtColor(ok, ok3, cv::COLOR_GRAY2BGR);
       WarpBetweenViews(ok3, from, to, intrinsics, &warped, &valid);
@@ -229,9 +231,10 @@ void CheckEndToEnd(const std::string& panorama, std::uint32_t seed, bool occlude
 }
 
 // Not reached on this panorama yet: its cars are large against the low views, and where two of them
-// overlap in two frames with part of one colour or a colour of the textured granite, 15–17 blobs of
-// 20–450 px stay where some frame saw the scene clean (31 → 1 on a 10-view set of it, seed 3), so
-// the occluder check runs on Puy de Sancy only (NoOccluderLeftInThePanorama).
+// overlap in two frames, with parts of one colour or of a colour of the textured granite, 12 blobs
+// of 20–700 px stay where some frame saw the scene clean (17 before the region scores of pass 2,
+// 43 with the neighbour-background consensus; 31 → 0 on a 10-view set of it, seed 3), so the
+// occluder check runs on Puy de Sancy only (NoOccluderLeftInThePanorama).
 TEST(MapBuilder, EndToEndMedianTargetsPannellum) {
   CheckEndToEnd("pannellum-examplepano.jpg", 5, false);
 }

@@ -9,13 +9,14 @@
 //     difference ≤ threshold) with the most others, own frames first on ties. Where at least two
 //     samples agree, the view's pixel is the mean of its own frames that agree with the mode (own
 //     frames keep the view sharp: warped neighbours are interpolated), or the mean of the agreeing
-//     warped samples where no own frame does.
+//     warped samples where no own frame does. The mode is then taken again with each own frame
+//     weighted down where its own outliers are dense around the pixel (inside its own object), so
+//     two objects agreeing by chance (the black wheels of two cars) do not outvote the scene.
 //  2. Where no two samples agree (the ray had a different occluder in every frame that saw it), the
-//     pixel is decided per object rather than per pixel (the region reasoning of deghosting:
+//     region is decided as a whole rather than per pixel (the region reasoning of deghosting:
 //     Uyttendaele, Eden & Szeliski, CVPR 2001, "Eliminating ghosting and exposure artifacts in image
-//     mosaics"): an own frame whose confident outliers (pixels where it disagrees with an agreeing
-//     majority) touch the ambiguous region through ambiguous pixels has an object there and is not
-//     used; among the frames left, the one closest to the samples' median is taken.
+//     mosaics"): each source (own frame or warped image) scores by how often its colour occurs among
+//     the agreed pixels around, summed over a window of the region, and the best source is taken.
 // Pixels decided without an own frame that agrees with another sample are "doubtful": the panorama keeps its
 // seams away from them where another view saw the ray with confidence (panorama.h).
 #pragma once
