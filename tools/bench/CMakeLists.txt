@@ -8,3 +8,5 @@ foreach(source IN LISTS bench_sources)
   target_compile_definitions(ptzmr_${name} PRIVATE PTZMR_DEFAULT_SHARED_DATA="${PTZMR_SHARED_DATA_DIR}")
   ptzmr_set_warnings(ptzmr_${name})
 endforeach()
+# The map bench's Hugin column (hugin-tools run as child processes).
+target_sources(ptzmr_map_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hugin_runner.cc)
