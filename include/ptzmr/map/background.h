@@ -27,7 +27,6 @@ struct MedianBackgroundOptions {
   void Check() const; // throws Error
 };
 
-
 // Background of frames of one view. Frames must be non-empty, of one size and one type, with depth
 // CV_8U, CV_16U or CV_32F and 1–4 channels (Error otherwise). One frame is returned as it is (a copy).
 // With two frames the median is their mean and nothing can be rejected: at least three are needed
