@@ -154,6 +154,28 @@ TEST(Tracker, DetectionThreadIsDeterministic) {
   EXPECT_EQ(sift_frames, 1); // the first frame (relocalisation); the rest on the detection thread
 }
 
+// A zoom of 1.5x in 40 frames while panning: the anchors are followed through it (their frame warped to
+// the predicted pose, point_follower.h) and the detections stay on the detection thread, so the only
+// SIFT frame on the tracker's thread is the first; and still the issue's accuracy, with the focal
+// length followed.
+TEST(Tracker, ZoomIsFollowedWithNoSiftFrameOnTheTrackerThread) {
+  const Scene& s = GetScene();
+  constexpr int kFrames = 40;
+  std::vector<PtzPose> truth;
+  std::vector<TrackerFrameResult> results;
+  Tracker tracker(s.map, s.camera, TrackerOptions{});
+  int sift_frames = 0;
+  for (int i = 0; i < kFrames; ++i) {
+    const double u = static_cast<double>(i) / (kFrames - 1);
+    truth.push_back(PtzPose::FromDegrees(-6.0 + 8.0 * u, -4.0 - 2.0 * u, 560.0 * std::pow(1.5, u)));
+    results.push_back(tracker.Track(RenderView(s.panorama, truth.back(), s.camera), i / kFps));
+    ASSERT_EQ(results.back().status, PoseStatus::kTracked) << i << " " << results.back().note;
+    sift_frames += results.back().sift_frame ? 1 : 0;
+  }
+  EXPECT_EQ(sift_frames, 1);
+  ExpectIssueTargets(Evaluate(results, truth));
+}
+
 TEST(Tracker, PerFrameSiftMeetsTheTargetsToo) {
   const Scene& s = GetScene();
   TrackerOptions options;

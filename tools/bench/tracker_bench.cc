@@ -414,6 +414,16 @@ int main(int argc, char** argv) {
         Quantile(dpan, 0.5), Quantile(dpan, 0.95), Quantile(dtilt, 0.5), Quantile(dtilt, 0.95),
         Quantile(dfocal, 0.5), 100.0 * ok / static_cast<double>(r.poses.size()), r.sift_frames);
   }
+  for (const Row& r : rows) {
+    if (r.detect_ms <= 0.0)
+      continue;
+    const double det = r.detect_ms / n_images, tracker = r.later_cpu_ms;
+    std::printf("%s: tracker thread %.2f ms/frame mean after the first frame (the first, relocalisation "
+                "against the whole map: %.1f ms); detection thread %.2f ms/frame: at the tracker thread's "
+                "%.0f frames/s it needs %.0f %% of a second core\n",
+                r.name.c_str(), tracker, r.first_cpu_ms, det, 1e3 / std::max(tracker, 1e-3),
+                100.0 * det / std::max(tracker, 1e-3));
+  }
   std::printf(
       "ms/frame: wall time of the run per frame (decode excluded; ptzmr waits for a detection due "
       "at its frame, so this is the file-mode rate); cpu ms/f: the tracker thread's mean CPU time per "
