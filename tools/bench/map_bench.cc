@@ -1,13 +1,15 @@
 // Benchmark of stage 2 of the map builder (the poses of the background views) against OpenCV's own
 // pipeline on the same background images, in one run:
-//   ptzmr       SIFT (offset-corrected) → candidate pairs from the readings → pairwise rotation
-//               RANSAC → Ceres bundle adjustment (view_graph.h)
+//   ptzmr       stage 2 as `ptzmr map` runs it: SIFT (offset-corrected, at the pose detection scale,
+//               views in parallel) → candidate pairs from the readings → pairwise rotation RANSAC →
+//               matches refined at full resolution → Ceres bundle adjustment (view_graph.h)
 //   cv-stitcher cv::Stitcher PANORAMA with SIFT and detail::BundleAdjusterRay, estimateTransform()
 //   cv-detail   the detail stages as OpenCV's samples/cpp/stitching_detailed.cpp configures them
 //               (SIFT, BestOf2NearestMatcher match_conf 0.3, leaveBiggestComponent conf 1,
 //               HomographyBasedEstimator, BundleAdjusterRay refine mask xxxxx, horizontal wave
 //               correction)
-// Both OpenCV columns work at full resolution (registration resolution = original) like ptzmr.
+// Both OpenCV columns work at full resolution (registration resolution = original), with OpenCV's own
+// threading. Every method gets wall time and the CPU time of the whole process (all threads).
 //
 // Errors against background/truth.csv, aligned per CONVENTIONS §6 (one pan offset: the median pan
 // difference). OpenCV's poses live in a frame of its own choosing (its first camera / wave

@@ -14,7 +14,6 @@
 #pragma once
 
 #include "ptzmr/estimators/robust_loss.h"
-
 #include "ptzmr/geometry/camera.h"
 
 #include <Eigen/Core>

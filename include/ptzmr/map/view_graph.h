@@ -3,15 +3,19 @@
 //  1. Pair candidates: with readings (pan, tilt, focal of views.csv), only pairs whose fields of view
 //     can overlap — the angle between the optical axes below the sum of the half-diagonal fields of
 //     view plus a margin for reading errors; without readings, every pair.
-//  2. Each candidate: ratio-test matches and the relative rotation + focal lengths (pairwise.h).
+//  2. Each candidate: ratio-test matches (with readings, only of the features the readings put inside
+//     the other view) and the relative rotation + focal lengths (pairwise.h). The map builder detects
+//     these features at half scale (MapBuildOptions::pose_detection_scale); step 5 restores the
+//     full-resolution accuracy.
 //  3. The view graph keeps the verified pairs; its largest connected component is posed, every other
 //     view is reported by name with the reason (no features, no verified pair, another component).
 //  4. Initial poses: the readings where a view has pan and tilt, chained along a maximum spanning tree
 //     of the strongest pairs (most inliers) elsewhere; focal lengths from the readings or the median
 //     of the pairwise estimates.
-//  5. Where the views' images are given, every inlier match is refined by direct alignment of image
-//     patches under the pair's homography (match_refine.h): SIFT's perspective-dependent keypoint
-//     shifts would otherwise show as a common tilt bias.
+//  5. Where the views' images are given, the inlier matches (up to max_refined_per_pair, spread over
+//     the image) are refined by direct alignment of full-resolution image patches under the pair's
+//     homography (match_refine.h): SIFT's perspective-dependent keypoint shifts would otherwise show
+//     as a common tilt bias.
 //  6. Global bundle adjustment (bundle.h) over all inlier matches, gauge from the readings.
 #pragma once
 
