@@ -8,6 +8,8 @@
 //               (SIFT, BestOf2NearestMatcher match_conf 0.3, leaveBiggestComponent conf 1,
 //               HomographyBasedEstimator, BundleAdjusterRay refine mask xxxxx, horizontal wave
 //               correction)
+//   hugin       hugin-tools' pto_gen, cpfind --prealigned, cpclean, autooptimiser with per-view hfov,
+//               as child processes (hugin_runner.h; cpu = the tools' CPU time); skipped if not installed
 // Both OpenCV columns work at full resolution (registration resolution = original), with OpenCV's own
 // threading. Every method gets wall time and the CPU time of the whole process (all threads).
 //
@@ -17,8 +19,9 @@
 // best-fitting global rotation onto the truth (orthogonal Procrustes), which favours OpenCV; ptzmr's
 // poses get no such help (they are in the camera's coordinates already).
 //
-// Usage: ptzmr_map_bench --views DATASET/background [--views ...] [--no-stitcher]
+// Usage: ptzmr_map_bench --views DATASET/background [--views ...] [--no-stitcher] [--no-hugin]
 // Make data sets with `ptzmr synth --panorama ../shared/data/panoramas/... --out DATASET`.
+#include "hugin_runner.h"
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/geometry/rotation.h"
 #include "ptzmr/io/dataset.h"
@@ -238,7 +241,7 @@ Result RunDetail(const std::vector<cv::Mat>& images, const std::vector<std::stri
   return r;
 }
 
-void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_detail,
+void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_detail, bool with_hugin,
                 const ptzmr::MapBuildOptions& map) {
   const std::vector<ptzmr::ViewRow> rows = ptzmr::ReadViews(dir / "views.csv");
   const std::vector<ptzmr::ViewPoseRow> truth_rows = ptzmr::ReadViewPoses(dir / "truth.csv");
@@ -266,6 +269,17 @@ void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_
     results.push_back(RunStitcher(images, names, truth));
   if (with_detail)
     results.push_back(RunDetail(images, names, truth));
+  if (with_hugin) {
+    const ptzmr::bench::HuginReport h = ptzmr::bench::RunHugin(images, names, readings);
+    if (!h.available)
+      std::printf("hugin: column skipped, %s\n", h.note.c_str());
+    else
+      std::printf("hugin: %s; %s; %d control points\n", h.note.c_str(), h.stages.c_str(), h.control_points);
+    for (const std::string& name : h.unconnected)
+      std::printf("hugin dropped %s: no control points to the biggest connected group\n", name.c_str());
+    if (h.available)
+      results.push_back({h.method, h.seconds, h.cpu_seconds, FromOpenCv(h.cameras, h.indices, names, truth)});
+  }
 
   std::printf("\n%s: %zu views of %dx%d\n", dir.string().c_str(), images.size(), images[0].cols,
               images[0].rows);
@@ -297,9 +311,10 @@ void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_
 int main(int argc, char** argv) {
   CLI::App app{"Stage 2 of ptzmr map (view poses) against OpenCV's stitching pipeline on the same views"};
   std::vector<std::string> dirs;
-  bool no_stitcher = false, no_detail = false;
+  bool no_stitcher = false, no_detail = false, no_hugin = false;
   app.add_option("--views", dirs, "DATASET/background folders (views.csv, truth.csv, frames)")->required();
   app.add_flag("--no-stitcher", no_stitcher, "Skip the cv::Stitcher column (slow on many views)");
+  app.add_flag("--no-hugin", no_hugin, "Skip the Hugin column (hugin-tools; slow on many views)");
   app.add_flag("--no-detail", no_detail, "Skip the cv-detail column (for a quick look at ptzmr alone)");
   ptzmr::MapBuildOptions map;
   app.add_option("--pose-scale", map.pose_detection_scale,
@@ -316,7 +331,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     for (const auto& d : dirs)
-      RunDataset(d, !no_stitcher, !no_detail, map);
+      RunDataset(d, !no_stitcher, !no_detail, !no_hugin, map);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ptzmr_map_bench: error: %s\n", e.what());
     return 1;
