@@ -86,6 +86,19 @@ struct Tracker::Impl {
       worker->Discard();
   }
 
+  // Forgets the pose and everything derived from it (a reconnected stream may show any view): no
+  // prediction is left, so the next frame is relocalised against the whole map. A match gated around
+  // a stale pose can lock onto a repeated structure (a facade's windows) one period off.
+  void ForgetPose() {
+    ResetTracks();
+    last.reset();
+    before_last.reset();
+    last_output.reset();
+    failures = 0;
+    last_frame_t_s.reset();
+    detection_focal_px = 0.0;
+  }
+
   void SetGeometry(cv::Size size) {
     frame_size = size;
     ResetTracks();
@@ -345,8 +358,7 @@ TrackerFrameResult Tracker::Skip(double t_s) {
 }
 
 void Tracker::Reset() {
-  impl_->ResetTracks();
-  impl_->last_frame_t_s.reset();
+  impl_->ForgetPose();
 }
 
 void Tracker::SetInitialPose(const PtzPose& pose, double t_s) {

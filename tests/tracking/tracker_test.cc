@@ -239,6 +239,34 @@ TEST(Tracker, NothingFollowedAcrossAGapInTime) {
   EXPECT_GE(tracked, 15); // back within a few frames
 }
 
+// The facade's windows repeat every ~4.5 deg of pan: a view one period away from the old pose, matched
+// in a gate around that pose, finds the neighbouring windows' key-rays (one candidate per feature, so
+// the ratio test passes) and comes out `tracked` one period off, or not at all (issue 4's flake).
+const PtzPose kStill = PtzPose::FromDegrees(-0.3, -5.6, 638.0);
+const PtzPose kOnePeriodAway = PtzPose::FromDegrees(-6.0, -7.0, 600.0);
+
+void ExpectPosedAt(const TrackerFrameResult& r, const PtzPose& truth) {
+  ASSERT_EQ(r.status, PoseStatus::kTracked) << r.note;
+  EXPECT_LT(std::abs(WrapDeg(r.pose.pan_deg() - truth.pan_deg())), 0.05) << r.pose.pan_deg();
+  EXPECT_LT(std::abs(r.pose.tilt_deg() - truth.tilt_deg()), 0.05) << r.pose.tilt_deg();
+  EXPECT_LT(std::abs(r.pose.focal_px / truth.focal_px - 1.0), 0.005) << r.pose.focal_px;
+}
+
+// Reset() (a reconnected stream) forgets the pose: the next frame, with no gap in time, is relocalised
+// against the whole map, not matched around the old pose.
+TEST(Tracker, ResetForgetsThePose) {
+  const Scene& s = GetScene();
+  Tracker tracker(s.map, s.camera, TrackerOptions{});
+  const cv::Mat still = RenderView(s.panorama, kStill, s.camera);
+  for (int i = 0; i < 5; ++i)
+    ASSERT_EQ(tracker.Track(still, i / kFps).status, PoseStatus::kTracked) << i;
+  tracker.Reset();
+  EXPECT_EQ(tracker.Skip(5 / kFps).status, PoseStatus::kLost); // no pose to predict from
+  const TrackerFrameResult r = tracker.Track(RenderView(s.panorama, kOnePeriodAway, s.camera), 5 / kFps);
+  EXPECT_TRUE(r.relocalized);
+  ExpectPosedAt(r, kOnePeriodAway);
+}
+
 TEST(Tracker, EmptyAndFeaturelessFramesNeverThrow) {
   const Scene& s = GetScene();
   Tracker tracker(s.map, s.camera, TrackerOptions{});

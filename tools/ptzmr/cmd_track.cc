@@ -86,7 +86,7 @@ void RunTrack(const TrackCliOptions& o) {
   options.use_klt = !o.no_klt;
   options.sift_every_frames = o.sift_every;
   options.sift.max_features = o.max_features;
-  auto tracker = std::make_unique<Tracker>(map.keyrays, map.camera, options, motion);
+  Tracker tracker(map.keyrays, map.camera, options, std::move(motion));
 
   // --show: the window opens before tracking starts, so a missing display fails at once.
   std::unique_ptr<render::LiveViewer> viewer;
@@ -124,17 +124,16 @@ void RunTrack(const TrackCliOptions& o) {
   };
   while (!g_interrupted && source->Read(&frame)) {
     // A reconnected stream shows a view unknown from before the cut (a restarted stream starts over, the
-    // camera may have moved): a new tracker forgets the pose too, so the first frame is relocalised
-    // against the whole map. Tracker::Reset() keeps the last pose and gates the next SIFT frame's
-    // matches around it: on a facade of equal windows, a view one window away then matches the
-    // neighbouring windows (the gate leaves the ratio test one candidate) and came out `tracked` one
-    // window period off (4.5° pan in TrackRtsp's scene: issue 4's flake). Frames dropped on the new
-    // connection before its first one are `lost`, not predicted from the old view.
+    // camera may have moved): Reset() forgets the pose, so the first frame is relocalised against the
+    // whole map (matches gated around the old pose locked one facade window period off: issue 4's
+    // flake) and keeps the relocalisation index (a new tracker rebuilt it: 30-45 ms on a 1411-key-ray
+    // map). Frames dropped on the new connection before its first one are `lost`, not predicted from
+    // the old view.
     bool reconnected = false;
     if (const int reconnects = source->stats().reconnects; reconnects != reconnects_seen) {
       reconnects_seen = reconnects;
       reconnected = true;
-      tracker = std::make_unique<Tracker>(map.keyrays, map.camera, options, motion);
+      tracker.Reset();
     }
     // Frames dropped in live mode still get their row: the predicted pose at an interpolated time (at
     // the start and after a reconnection they arrived just before this one, not across the outage).
@@ -143,9 +142,9 @@ void RunTrack(const TrackCliOptions& o) {
       const double w =
           static_cast<double>(next_index - gap_from) / static_cast<double>(frame.index - gap_from);
       const double t = gap_from < 0 || reconnected ? frame.t_s : last_t + (frame.t_s - last_t) * w;
-      emit(next_index, t, tracker->Skip(t));
+      emit(next_index, t, tracker.Skip(t));
     }
-    const TrackerFrameResult r = tracker->Track(frame.image, frame.t_s);
+    const TrackerFrameResult r = tracker.Track(frame.image, frame.t_s);
     track_s += r.seconds;
     emit(frame.index, frame.t_s, r);
     next_index = frame.index + 1;

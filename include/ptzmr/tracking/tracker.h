@@ -146,8 +146,9 @@ public:
   // Optional start pose (e.g. the camera's reading) used as the first prediction.
   void SetInitialPose(const PtzPose& pose, double t_s);
 
-  // The input was interrupted (a reconnected stream): nothing followed from before is kept; the next
-  // frame is a SIFT frame matched around the last pose, and against the whole map if that fails.
+  // The input was interrupted (a reconnected stream): the pose and everything followed from before are
+  // forgotten (last poses, failures, followed points, anchors, pending detection), so the next frame is
+  // relocalised against the whole map. The relocalisation index and frame buffers are kept.
   void Reset();
 
   // Bytes the tracker holds beyond the map (relocalisation index, KLT state, buffers).
