@@ -302,7 +302,11 @@ struct Tracker::Impl {
       follower.EndFrame(false);
       return Fail(prediction, t_s, "no features");
     }
-    if (prediction) {
+    // After a gap the prediction is stale: the view may have moved anywhere the camera can go in that
+    // time (0.4-1 s between frames under load at 5 deg/s is 55-100 px off, beyond the gate), and a gate
+    // around it can leave the ratio test one candidate per feature on a repeated structure, a wrong
+    // offset that passes. Relocalise against the whole map instead: its ratio test sees every repeat.
+    if (prediction && !gap) {
       GatedMatchOptions gated = options.gated;
       gated.gate_radius_px = failures > 0 ? options.lost_gate_radius_px : options.gated.gate_radius_px;
       tracking_internal::MatchVisible(map, features, *prediction, intrinsics, options.visible_margin_px,
@@ -311,9 +315,9 @@ struct Tracker::Impl {
       if (s.ok)
         return SucceedSift(s, gray, t_s, false);
     }
-    // Relocalise: no pose yet, or failed twice in a row (a single bad match set is more likely than a
-    // prediction far off).
-    if (!prediction || failures >= 1 || !last) {
+    // Relocalise: no pose yet, after a gap, or failed twice in a row (a single bad match set is more
+    // likely than a prediction far off).
+    if (!prediction || gap || failures >= 1 || !last) {
       if (!global_index)
         global_index = tracking_internal::BuildRelocalizationIndex(map, options);
       tracking_internal::MatchGlobal(map, *global_index, features, &current);

@@ -267,6 +267,19 @@ TEST(Tracker, ResetForgetsThePose) {
   ExpectPosedAt(r, kOnePeriodAway);
 }
 
+// Frames late under load (0.8 s apart here) while the view moves ~7 deg/s: the first frame after the gap
+// is posed where the view is, not near the stale pose.
+TEST(Tracker, FirstFrameAfterAGapInTimeIsPosedRight) {
+  const Scene& s = GetScene();
+  Tracker tracker(s.map, s.camera, TrackerOptions{});
+  const cv::Mat still = RenderView(s.panorama, kStill, s.camera);
+  for (int i = 0; i < 5; ++i)
+    ASSERT_EQ(tracker.Track(still, i / kFps).status, PoseStatus::kTracked) << i;
+  const TrackerFrameResult r =
+      tracker.Track(RenderView(s.panorama, kOnePeriodAway, s.camera), 4 / kFps + 0.8);
+  ExpectPosedAt(r, kOnePeriodAway);
+}
+
 TEST(Tracker, EmptyAndFeaturelessFramesNeverThrow) {
   const Scene& s = GetScene();
   Tracker tracker(s.map, s.camera, TrackerOptions{});

@@ -20,9 +20,10 @@
 //     their inliers become the anchor set too;
 //  4. solve: two-point RANSAC and LM refinement (estimators layer, EstimatePtzPose);
 //  5. status (CONVENTIONS §4): `tracked` when the solve has at least min_inliers inliers; otherwise
-//     `predicted` (the prediction) for up to lost_after_frames frames, then `lost`. While lost, or with
-//     no pose yet, SIFT frames match against the whole map (vocabulary_index.h: a coarse vocabulary on
-//     the map's 8-bit descriptors, ≈ 7 bytes per key-ray) with no prior: relocalisation.
+//     `predicted` (the prediction) for up to lost_after_frames frames, then `lost`. While lost, with
+//     no pose yet, or after a gap in time (klt_max_gap_s), SIFT frames match against the whole map
+//     (vocabulary_index.h: a coarse vocabulary on the map's 8-bit descriptors, ≈ 7 bytes per key-ray) with no
+//     prior: relocalisation.
 // Determinism: with `deterministic` (the default) a detection submitted at frame k is used exactly at
 // frame k + detection_lag_frames (the tracker waits for it if needed), so a file gives the same poses
 // on every run whatever the load; without it, at the first frame it is ready (live streams).
@@ -75,8 +76,9 @@ struct TrackerOptions {
   double klt_max_scale_change = 0.1;
   double klt_max_anchor_scale = 0.4;
   // KLT follows only between frames this close in time: across a longer gap (a stream that stopped
-  // and came back, a paused file) the view may have jumped, and LK on a repetitive scene can lock onto
-  // a consistent but wrong shift. The next frame is then a SIFT frame.
+  // and came back, a paused file, frames late under load) the view may have jumped, and LK on a
+  // repetitive scene can lock onto a consistent but wrong shift. The next frame is then a SIFT frame
+  // relocalised against the whole map (a gate around the stale pose could lock one period off too).
   double klt_max_gap_s = 0.5;
   int sift_every_frames = 10; // a detection at least this often
   int min_klt_points = 40;    // fewer points followed → detection now
