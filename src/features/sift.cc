@@ -91,24 +91,33 @@ FeatureSet SiftDetector::Detect(const cv::Mat& image, const cv::Mat& mask) {
     Require(mask.type() == CV_8UC1 && mask.size() == image.size(),
             "SIFT: the mask must be 8-bit, one channel, of the image's size");
   }
-  const double scale = options_.detection_scale;
-  if (scale < 1.0) {
-    cv::resize(grey, grey, cv::Size(), scale, scale, cv::INTER_AREA);
-    if (!mask.empty())
-      cv::resize(mask, detection_mask, grey.size(), 0.0, 0.0, cv::INTER_NEAREST);
-  }
   // A constant image has no extrema; skip the pyramid.
   double min_value = 0.0, max_value = 0.0;
   cv::minMaxLoc(grey, &min_value, &max_value);
   if (max_value - min_value < 1.0)
     return features;
 
+  double scale = options_.detection_scale;
+  const cv::Mat full_grey = grey;
+  if (scale < 1.0) {
+    cv::resize(full_grey, grey, cv::Size(), scale, scale, cv::INTER_AREA);
+    if (!mask.empty())
+      cv::resize(mask, detection_mask, grey.size(), 0.0, 0.0, cv::INTER_NEAREST);
+  }
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
   sift_->detectAndCompute(grey, detection_mask, keypoints, descriptors);
   if (low_texture_sift_ && static_cast<int>(keypoints.size()) < options_.low_texture_features) {
     keypoints.clear();
     low_texture_sift_->detectAndCompute(grey, detection_mask, keypoints, descriptors);
+    // Still short at a reduced scale (the count falls with the area, so the bar is scaled by scale²):
+    // the view's few structures may be finer than the reduced image shows; detect at full resolution.
+    if (scale < 1.0 &&
+        static_cast<double>(keypoints.size()) < options_.low_texture_features * scale * scale) {
+      scale = 1.0;
+      keypoints.clear();
+      low_texture_sift_->detectAndCompute(full_grey, mask, keypoints, descriptors);
+    }
   }
   if (keypoints.empty())
     return features;

@@ -215,6 +215,35 @@ TEST(Sift, FeaturelessAndEmptyImagesGiveEmptySets) {
   EXPECT_LT(DetectSift(ramp, options).size(), 5u);
 }
 
+// A low-texture view still short of low_texture_features·scale² keypoints at a reduced detection
+// scale is detected again at full resolution; above that bar the reduced-scale detection stands.
+TEST(Sift, LowTextureViewAtReducedScaleFallsBackToFullResolution) {
+  const cv::Mat image = testing::PanoramaCrop();
+  SiftOptions low; // what the low-texture detector finds, at full and at half scale
+  low.max_features = 0;
+  low.contrast_threshold = 0.01;
+  const FeatureSet full = DetectSift(image, low);
+  low.detection_scale = 0.5;
+  const std::size_t half_count = DetectSift(image, low).size();
+  ASSERT_GT(half_count, 0u);
+  ASSERT_GT(full.size(), half_count);
+
+  SiftOptions options;
+  options.max_features = 0;
+  options.detection_scale = 0.5;
+  options.contrast_threshold = 1.0; // nothing passes: always the low-texture detector
+  options.low_texture_contrast_threshold = 0.01;
+  options.low_texture_features = static_cast<int>(4 * half_count + 4); // bar = half_count + 1
+  const FeatureSet fallback = DetectSift(image, options);
+  ASSERT_EQ(fallback.size(), full.size());
+  for (std::size_t i = 0; i < full.size(); ++i) {
+    EXPECT_EQ(fallback.keypoints[i].pt, full.keypoints[i].pt);
+    EXPECT_EQ(fallback.keypoints[i].size, full.keypoints[i].size);
+  }
+  options.low_texture_features = static_cast<int>(4 * half_count); // bar = half_count
+  EXPECT_EQ(DetectSift(image, options).size(), half_count);
+}
+
 TEST(Sift, OtherDepthsAndBadInput) {
   const cv::Mat& grey = testing::PanoramaCrop();
   cv::Mat wide, real;

@@ -43,6 +43,8 @@ struct SiftOptions {
   // Detect on the image resized by this factor (INTER_AREA; 1 = full resolution) and report keypoints
   // in full-resolution pixels (x = (x_small + 0.5) / scale − 0.5, size / scale). About 1/scale² less
   // work; for the map's pose stage, whose matches are then refined at full resolution (match_refine.h).
+  // A low-texture view (above) still short of low_texture_features·scale² keypoints at the reduced
+  // scale is detected at full resolution.
   double detection_scale = 1.0;
   // Subtract kOpenCvSiftKeypointOffsetPx from x and y of every keypoint (see the file comment).
   bool correct_keypoint_offset = true;
