@@ -250,11 +250,7 @@ TEST(MapBuilder, NoOccluderLeftInThePanorama) {
 // Hand-made data sets for bad input: views rendered from the real panorama.
 class MapBuilderInput : public ::testing::Test {
 protected:
-  static const cv::Mat& Panorama() {
-    static const cv::Mat panorama =
-        cv::imread(testing::SharedData("panoramas/pannellum-examplepano.jpg").string(), cv::IMREAD_COLOR);
-    return panorama;
-  }
+  static const cv::Mat& Panorama() { return testing::SharedPanorama("pannellum-examplepano.jpg"); }
   void AddView(const std::string& name, const cv::Mat& image, std::optional<double> pan_deg = {},
                std::optional<double> tilt_deg = {}) {
     const std::string file = name + ".png";

@@ -9,15 +9,12 @@
 
 #include <cstdio>
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 
 namespace ptzmr {
 namespace {
 
 const cv::Mat& Panorama() {
-  static const cv::Mat panorama =
-      cv::imread(testing::SharedData("panoramas/pannellum-examplepano.jpg").string(), cv::IMREAD_COLOR);
-  return panorama;
+  return testing::SharedPanorama("pannellum-examplepano.jpg");
 }
 
 const CameraIntrinsics kIntr = CameraIntrinsics::Centered(640, 360);

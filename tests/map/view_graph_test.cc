@@ -14,15 +14,12 @@
 #include <array>
 #include <cstdio>
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 
 namespace ptzmr {
 namespace {
 
 const cv::Mat& Panorama() {
-  static const cv::Mat panorama =
-      cv::imread(testing::SharedData("panoramas/pannellum-examplepano.jpg").string(), cv::IMREAD_COLOR);
-  return panorama;
+  return testing::SharedPanorama("pannellum-examplepano.jpg");
 }
 
 TEST(EstimateViewPoses, KeepsLowTextureViewsOfSkyOverDarkForest) {

@@ -8,7 +8,6 @@
 
 #include <cmath>
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -63,9 +62,7 @@ const cv::Mat& SmallScene() {
 }
 
 const cv::Mat& RealPanorama() {
-  static const cv::Mat pano =
-      cv::imread(testing::SharedData("panoramas/pannellum-examplepano.jpg").string(), cv::IMREAD_COLOR);
-  return pano;
+  return testing::SharedPanorama("pannellum-examplepano.jpg");
 }
 
 TEST(ViewRender, PixelsMatchDirectLookups) {

@@ -1,14 +1,16 @@
 #include "testing/testing.h"
 
-#include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <gtest/gtest.h>
+#include <map>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <sstream>
+#include <sys/wait.h>
+#include <unistd.h>
 
 namespace fs = std::filesystem;
 
@@ -19,16 +21,31 @@ std::string EnvOr(const char* name, const char* fallback) {
   const char* env = std::getenv(name);
   return env && *env ? env : fallback;
 }
-}  // namespace
+} // namespace
 
-fs::path SourceDir() { return EnvOr("PTZMR_SOURCE_DIR", PTZMR_DEFAULT_SOURCE_DIR); }
-fs::path PtzmrBinary() { return EnvOr("PTZMR_BIN", PTZMR_DEFAULT_BIN); }
+fs::path SourceDir() {
+  return EnvOr("PTZMR_SOURCE_DIR", PTZMR_DEFAULT_SOURCE_DIR);
+}
+fs::path PtzmrBinary() {
+  return EnvOr("PTZMR_BIN", PTZMR_DEFAULT_BIN);
+}
 
 fs::path SharedData(const std::string& relative) {
   const fs::path root = EnvOr("PTZMR_SHARED_DATA", PTZMR_DEFAULT_SHARED_DATA);
   const fs::path path = root / relative;
-  if (!fs::exists(path)) ADD_FAILURE() << "shared data missing: " << path << " (set PTZMR_SHARED_DATA)";
+  if (!fs::exists(path))
+    ADD_FAILURE() << "shared data missing: " << path << " (set PTZMR_SHARED_DATA)";
   return path;
+}
+
+const cv::Mat& SharedPanorama(const std::string& file) {
+  static std::mutex mutex;
+  static std::map<std::string, cv::Mat> images; // read once: the panoramas are 4096 px or more wide
+  const std::lock_guard<std::mutex> lock(mutex);
+  auto it = images.find(file);
+  if (it == images.end())
+    it = images.emplace(file, cv::imread(SharedData("panoramas/" + file).string(), cv::IMREAD_COLOR)).first;
+  return it->second;
 }
 
 TempDir::TempDir() {
@@ -36,7 +53,8 @@ TempDir::TempDir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
   std::string name = info ? std::string(info->test_suite_name()) + "." + info->name() : "test";
   for (char& c : name)
-    if (c == '/') c = '_';
+    if (c == '/')
+      c = '_';
   std::random_device rd;
   path_ = root / (name + "-" + std::to_string(::getpid()) + "-" + std::to_string(rd() % 100000));
   fs::remove_all(path_);
@@ -69,13 +87,14 @@ std::string Quote(const std::string& s) {
   q.push_back('\'');
   return q;
 }
-}  // namespace
+} // namespace
 
 RunResult RunPtzmr(const std::vector<std::string>& args, double timeout_s) {
   TempDir scratch;
   std::string cmd = "timeout " + std::to_string(static_cast<int>(std::ceil(timeout_s))) + " " +
                     Quote(PtzmrBinary().string());
-  for (const auto& a : args) cmd += " " + Quote(a);
+  for (const auto& a : args)
+    cmd += " " + Quote(a);
   cmd += " </dev/null >" + Quote((scratch / "out").string()) + " 2>" + Quote((scratch / "err").string());
   const int status = std::system(cmd.c_str());
   RunResult r;
@@ -97,14 +116,17 @@ double Psnr(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
   for (int y = 0; y < a.rows; ++y) {
     const double* row = diff.ptr<double>(y);
     for (int x = 0; x < a.cols; ++x) {
-      if (!mask.empty() && mask.at<unsigned char>(y, x) == 0) continue;
-      for (int c = 0; c < channels; ++c) sum += row[x * channels + c];
+      if (!mask.empty() && mask.at<unsigned char>(y, x) == 0)
+        continue;
+      for (int c = 0; c < channels; ++c)
+        sum += row[x * channels + c];
       count += channels;
     }
   }
-  if (count == 0) return 0.0;
+  if (count == 0)
+    return 0.0;
   const double mse = sum / count;
   return mse <= 1e-12 ? 99.0 : 10.0 * std::log10(255.0 * 255.0 / mse);
 }
 
-}  // namespace ptzmr::testing
+} // namespace ptzmr::testing

@@ -17,10 +17,14 @@ std::filesystem::path PtzmrBinary();
 // Fails the test (FAIL() / ADD_FAILURE) if it does not exist: these tests must not silently vanish.
 std::filesystem::path SharedData(const std::string& relative);
 
+// The colour image of a real panorama under ../shared/data/panoramas (e.g. "pannellum-examplepano.jpg"),
+// read once per test program; empty (after a test failure from SharedData) if it is missing.
+const cv::Mat& SharedPanorama(const std::string& file);
+
 // A fresh, empty folder for this test (under build/test_tmp, or PTZMR_TEST_TMP), removed by the
 // destructor unless PTZMR_KEEP_TEST_TMP is set.
 class TempDir {
- public:
+public:
   TempDir();
   ~TempDir();
   TempDir(const TempDir&) = delete;
@@ -28,7 +32,7 @@ class TempDir {
   const std::filesystem::path& path() const { return path_; }
   std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
 
- private:
+private:
   std::filesystem::path path_;
 };
 
@@ -44,4 +48,4 @@ RunResult RunPtzmr(const std::vector<std::string>& args, double timeout_s = 600.
 // non-zero (whole image when mask is empty).
 double Psnr(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask = cv::Mat());
 
-}  // namespace ptzmr::testing
+} // namespace ptzmr::testing
