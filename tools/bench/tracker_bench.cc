@@ -119,6 +119,7 @@ int main(int argc, char** argv) {
   app.add_option("--panorama", panorama_path, "Equirectangular panorama (default: built-in scene)");
   int sift_every = TrackerOptions{}.sift_every_frames, detection_lag = TrackerOptions{}.detection_lag_frames;
   int long_frames = 3000;
+  double detection_scale = TrackerOptions{}.sift.detection_scale;
   bool baselines = true, sweep = false;
   std::string dump_path;
   app.add_option("--dump", dump_path,
@@ -127,6 +128,9 @@ int main(int argc, char** argv) {
                "Also run ptzmr with other KLT settings (window, points, iterations, "
                "forward-backward)");
   app.add_option("--baselines", baselines, "Also run (a), (b), (c) (slow)")->capture_default_str();
+  app.add_option("--detection-scale", detection_scale,
+                 "SIFT scale of ptzmr's detections (1 = full resolution; sift.h detection_scale)")
+      ->capture_default_str();
   app.add_option("--sift-every", sift_every, "Detection at least every N frames")->capture_default_str();
   app.add_option("--detection-lag", detection_lag, "Frames between a detection job and its use")
       ->capture_default_str();
@@ -269,6 +273,8 @@ int main(int argc, char** argv) {
     o.use_klt = v.klt;
     o.detection_thread = v.thread;
     o.sift_every_frames = sift_every;
+    if (v.klt)
+      o.sift.detection_scale = detection_scale;
     o.detection_lag_frames = detection_lag;
     o.klt_window_px = v.window;
     o.max_klt_points = v.points;
