@@ -76,7 +76,7 @@ cv::Mat RefinementImage(const cv::Mat& image) {
 }
 
 RefinedMatch RefineMatch(const cv::Mat& image_a, const cv::Mat& image_b, const CameraIntrinsics& intrinsics,
-                         const PairGeometry& pair, const Eigen::Vector2d& pixel_a,
+                         const RotationPairModel& pair, const Eigen::Vector2d& pixel_a,
                          const Eigen::Vector2d& pixel_b, const MatchRefineOptions& options) {
   RefinedMatch out;
   out.pixel_a = pixel_a;
@@ -91,13 +91,13 @@ RefinedMatch RefineMatch(const cv::Mat& image_a, const cv::Mat& image_b, const C
 
   // x_b ∝ K_b R_abᵀ K_a⁻¹ x_a in centred coordinates.
   Eigen::Matrix3d ka_inv = Eigen::Matrix3d::Identity(), kb = Eigen::Matrix3d::Identity();
-  ka_inv(0, 0) = ka_inv(1, 1) = 1.0 / pair.focal_a_px;
-  kb(0, 0) = kb(1, 1) = pair.focal_b_px;
-  const Homography b_from_a{kb * pair.cam_a_from_cam_b.transpose() * ka_inv, intrinsics.cx, intrinsics.cy};
+  ka_inv(0, 0) = ka_inv(1, 1) = 1.0 / pair.focal1_px;
+  kb(0, 0) = kb(1, 1) = pair.focal2_px;
+  const Homography b_from_a{kb * pair.cam1_from_cam2.transpose() * ka_inv, intrinsics.cx, intrinsics.cy};
   Eigen::Matrix3d kb_inv = Eigen::Matrix3d::Identity(), ka = Eigen::Matrix3d::Identity();
-  kb_inv(0, 0) = kb_inv(1, 1) = 1.0 / pair.focal_b_px;
-  ka(0, 0) = ka(1, 1) = pair.focal_a_px;
-  const Homography a_from_b{ka * pair.cam_a_from_cam_b * kb_inv, intrinsics.cx, intrinsics.cy};
+  kb_inv(0, 0) = kb_inv(1, 1) = 1.0 / pair.focal2_px;
+  ka(0, 0) = ka(1, 1) = pair.focal1_px;
+  const Homography a_from_b{ka * pair.cam1_from_cam2 * kb_inv, intrinsics.cx, intrinsics.cy};
 
   // Template: image a on integer pixels, Gaussian weights, and its gradient for the texture check.
   std::vector<double> tmpl(static_cast<std::size_t>(n)), weight(static_cast<std::size_t>(n));

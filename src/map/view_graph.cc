@@ -143,7 +143,7 @@ void RefinePairs(const std::vector<ViewFeatures>& views, const CameraIntrinsics&
     PairEdge& e = report->pairs[k];
     const ViewFeatures& va = views[static_cast<std::size_t>(e.view_a)];
     const ViewFeatures& vb = views[static_cast<std::size_t>(e.view_b)];
-    const PairGeometry geometry{e.result.cam_a_from_cam_b, e.result.focal_a_px, e.result.focal_b_px};
+    const RotationPairModel geometry{e.result.cam_a_from_cam_b, e.result.focal_a_px, e.result.focal_b_px};
     std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> refined;
     const std::vector<std::size_t> subset = SpreadSubset(e.result.inliers, va.features, intrinsics, options);
     refined.reserve(subset.size());

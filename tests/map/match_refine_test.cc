@@ -24,7 +24,7 @@ const cv::Mat& Scene() {
   return scene;
 }
 
-PairGeometry TrueGeometry(const PtzPose& a, const PtzPose& b) {
+RotationPairModel TrueGeometry(const PtzPose& a, const PtzPose& b) {
   return {MountFromCam(a.pan_rad, a.tilt_rad).transpose() * MountFromCam(b.pan_rad, b.tilt_rad), a.focal_px,
           b.focal_px};
 }
@@ -36,7 +36,7 @@ TEST(MatchRefine, RecoversExactCorrespondences) {
   const PtzPose a = PtzPose::FromDegrees(0.0, -12.0, 300.0), b = PtzPose::FromDegrees(12.0, -15.0, 318.0);
   const cv::Mat image_a = RefinementImage(RenderView(Scene(), a, intrinsics));
   const cv::Mat image_b = RefinementImage(RenderView(Scene(), b, intrinsics));
-  const PairGeometry geometry = TrueGeometry(a, b);
+  const RotationPairModel geometry = TrueGeometry(a, b);
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> offset(-0.8, 0.8);
   int refined = 0, tried = 0;
@@ -76,11 +76,11 @@ TEST(MatchRefine, RecoversExactCorrespondences) {
 TEST(MatchRefine, RejectsFlatPatchesAndDistortedLenses) {
   CameraIntrinsics intrinsics = CameraIntrinsics::Centered(160, 120);
   const cv::Mat flat(120, 160, CV_32FC3, cv::Scalar(128.0, 0.0, 0.0));
-  const PairGeometry identity;
+  const RotationPairModel identity;
   EXPECT_FALSE(RefineMatch(flat, flat, intrinsics, identity, {80, 60}, {80, 60}, {}).success);
   const PtzPose a = PtzPose::FromDegrees(0.0, -12.0, 150.0);
   const cv::Mat textured = RefinementImage(RenderView(Scene(), a, intrinsics));
-  PairGeometry same{Eigen::Matrix3d::Identity(), 150.0, 150.0};
+  RotationPairModel same{Eigen::Matrix3d::Identity(), 150.0, 150.0};
   intrinsics.distortion.k1 = -0.1;
   EXPECT_FALSE(RefineMatch(textured, textured, intrinsics, same, {80, 90}, {80, 90}, {}).success);
   intrinsics.distortion.k1 = 0.0;

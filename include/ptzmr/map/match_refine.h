@@ -18,6 +18,7 @@
 // of image a, bilinear samples of image b (OpenCV's pixel-centre convention, CONVENTIONS §1).
 #pragma once
 
+#include "ptzmr/estimators/rotation_pair.h"
 #include "ptzmr/geometry/camera.h"
 
 #include <Eigen/Core>
@@ -40,13 +41,6 @@ struct MatchRefineOptions {
   void Check() const; // throws Error
 };
 
-// The model of a pair: ray_in_cam_a ∝ cam_a_from_cam_b · ray_in_cam_b.
-struct PairGeometry {
-  Eigen::Matrix3d cam_a_from_cam_b = Eigen::Matrix3d::Identity();
-  double focal_a_px = 1.0;
-  double focal_b_px = 1.0;
-};
-
 struct RefinedMatch {
   bool success = false;
   Eigen::Vector2d pixel_a = Eigen::Vector2d::Zero();
@@ -58,11 +52,12 @@ struct RefinedMatch {
 // that one bilinear lookup gives a sample and its gradient. Colour is converted, 16-bit scaled.
 cv::Mat RefinementImage(const cv::Mat& image);
 
-// Refines one match. image_a, image_b: RefinementImage()s of the two views (same intrinsics, no lens
+// Refines one match under the pair's model (view a = camera 1: ray_in_cam_a ∝ cam1_from_cam2 ·
+// ray_in_cam_b). image_a, image_b: RefinementImage()s of the two views (same intrinsics, no lens
 // distortion: with distortion the homography is not the model, and the match is returned unrefined
 // with success = false). Never throws.
 RefinedMatch RefineMatch(const cv::Mat& image_a, const cv::Mat& image_b, const CameraIntrinsics& intrinsics,
-                         const PairGeometry& pair, const Eigen::Vector2d& pixel_a,
+                         const RotationPairModel& pair, const Eigen::Vector2d& pixel_a,
                          const Eigen::Vector2d& pixel_b, const MatchRefineOptions& options);
 
 } // namespace ptzmr
