@@ -1,16 +1,13 @@
 #include "ptzmr/features/sift.h"
 
 #include "ptzmr/util/error.h"
+#include "ptzmr/util/parallel.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <exception>
-#include <mutex>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 #include <string>
-#include <thread>
 
 namespace ptzmr {
 namespace {
@@ -171,30 +168,8 @@ std::vector<FeatureSet> DetectSiftEach(const std::vector<cv::Mat>& images, const
   options.Check();
   Require(num_threads >= 0, "SIFT: num_threads must not be negative");
   std::vector<FeatureSet> features(images.size());
-  std::atomic<std::size_t> next{0};
-  std::exception_ptr failure;
-  std::mutex failure_mutex;
-  auto worker = [&] {
-    try {
-      SiftDetector detector(options);
-      for (std::size_t i = next++; i < images.size(); i = next++)
-        features[i] = detector.Detect(images[i]);
-    } catch (...) {
-      const std::lock_guard<std::mutex> lock(failure_mutex);
-      failure = std::current_exception();
-      next = images.size();
-    }
-  };
-  const std::size_t wanted = num_threads > 0 ? static_cast<std::size_t>(num_threads)
-                                             : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> threads;
-  for (std::size_t t = 1; t < std::min(wanted, images.size()); ++t)
-    threads.emplace_back(worker);
-  worker();
-  for (std::thread& t : threads)
-    t.join();
-  if (failure)
-    std::rethrow_exception(failure);
+  ParallelFor(images.size(), num_threads,
+              [&](std::size_t i) { features[i] = DetectSift(images[i], options); });
   return features;
 }
 

@@ -3,17 +3,16 @@
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/geometry/rotation.h"
 #include "ptzmr/util/error.h"
+#include "ptzmr/util/parallel.h"
 #include "ptzmr/util/progress.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <map>
 #include <mutex>
 #include <numeric>
 #include <queue>
-#include <thread>
 
 namespace ptzmr {
 namespace {
@@ -75,24 +74,6 @@ std::optional<PtzPose> Reading(const ViewFeatures& view) {
   if (!view.pan_deg || !view.tilt_deg || !view.focal_px || !(*view.focal_px > 0.0))
     return std::nullopt;
   return PtzPose::FromDegrees(*view.pan_deg, *view.tilt_deg, *view.focal_px);
-}
-
-// Runs body(k) for k in [0, count) on up to num_threads threads (0 = hardware concurrency).
-template <typename Body> void ParallelFor(std::size_t count, int num_threads, const Body& body) {
-  std::atomic<std::size_t> next{0};
-  auto worker = [&] {
-    for (std::size_t k = next++; k < count; k = next++)
-      body(k);
-  };
-  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  const std::size_t threads_wanted = std::min<std::size_t>(
-      num_threads > 0 ? static_cast<std::size_t>(num_threads) : hw, std::max<std::size_t>(count, 1));
-  std::vector<std::thread> threads;
-  for (std::size_t t = 1; t < threads_wanted; ++t)
-    threads.emplace_back(worker);
-  worker();
-  for (std::thread& t : threads)
-    t.join();
 }
 
 // Up to max_count of the inliers (indices into inliers), spread over a grid of view a's image:
@@ -255,30 +236,17 @@ ViewPosesReport EstimateViewPoses(const std::vector<ViewFeatures>& views, const 
   {
     Progress progress("matching view pairs", candidates.size(), options.quiet);
     std::mutex progress_mutex;
-    std::atomic<std::size_t> next{0};
-    auto worker = [&] {
-      for (std::size_t k = next++; k < candidates.size(); k = next++) {
-        const auto& va = views[static_cast<std::size_t>(candidates[k].first)];
-        const auto& vb = views[static_cast<std::size_t>(candidates[k].second)];
-        PairwiseOptions pair_options = options.pairwise;
-        pair_options.seed = options.pairwise.seed + k;
-        results[k] = EstimatePairwise(strongest[static_cast<std::size_t>(candidates[k].first)],
-                                      strongest[static_cast<std::size_t>(candidates[k].second)], intrinsics,
-                                      va.focal_px, vb.focal_px, pair_options, Reading(va), Reading(vb));
-        const std::lock_guard<std::mutex> lock(progress_mutex);
-        progress.Advance();
-      }
-    };
-    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-    const std::size_t num_threads =
-        std::min<std::size_t>(options.num_threads > 0 ? static_cast<std::size_t>(options.num_threads) : hw,
-                              std::max<std::size_t>(candidates.size(), 1));
-    std::vector<std::thread> threads;
-    for (std::size_t t = 1; t < num_threads; ++t)
-      threads.emplace_back(worker);
-    worker();
-    for (std::thread& t : threads)
-      t.join();
+    ParallelFor(candidates.size(), options.num_threads, [&](std::size_t k) {
+      const auto& va = views[static_cast<std::size_t>(candidates[k].first)];
+      const auto& vb = views[static_cast<std::size_t>(candidates[k].second)];
+      PairwiseOptions pair_options = options.pairwise;
+      pair_options.seed = options.pairwise.seed + k;
+      results[k] = EstimatePairwise(strongest[static_cast<std::size_t>(candidates[k].first)],
+                                    strongest[static_cast<std::size_t>(candidates[k].second)], intrinsics,
+                                    va.focal_px, vb.focal_px, pair_options, Reading(va), Reading(vb));
+      const std::lock_guard<std::mutex> lock(progress_mutex);
+      progress.Advance();
+    });
   }
   for (std::size_t k = 0; k < candidates.size(); ++k) {
     if (results[k].success)

@@ -74,8 +74,8 @@ struct FeatureSet {
 // an empty set. Throws Error on an image type or mask it cannot use; options are Check()ed.
 FeatureSet DetectSift(const cv::Mat& image, const SiftOptions& options, const cv::Mat& mask = cv::Mat());
 
-// DetectSift of every image, on up to num_threads threads (0 = hardware concurrency), one detector per
-// thread (cv::SIFT is only partly parallel inside). Results in image order.
+// DetectSift of every image, on up to num_threads threads (0 = hardware concurrency; cv::SIFT is only
+// partly parallel inside). Results in image order.
 std::vector<FeatureSet> DetectSiftEach(const std::vector<cv::Mat>& images, const SiftOptions& options,
                                        int num_threads = 0);
 

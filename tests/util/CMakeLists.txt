@@ -1,0 +1,1 @@
+ptzmr_add_layer_tests(LIBS ptzmr_util)
