@@ -1,5 +1,5 @@
 # Shared test helpers (temporary folders, shared-data paths, running the ptzmr program).
-add_library(ptzmr_testing STATIC testing/testing.cc testing/child_process.cc)
+add_library(ptzmr_testing STATIC testing/testing.cc testing/child_process.cc testing/rtsp_server.cc)
 target_include_directories(ptzmr_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ptzmr_testing PUBLIC GTest::gtest ${OpenCV_LIBS})
 target_compile_definitions(ptzmr_testing PRIVATE

@@ -5,6 +5,7 @@
 #include "ptzmr/io/video_source.h"
 #include "ptzmr/util/error.h"
 #include "testing/child_process.h"
+#include "testing/rtsp_server.h"
 #include "testing/testing.h"
 
 #include <chrono>
@@ -169,38 +170,18 @@ TEST(VideoSource, FolderIsSortedByNameAndABadImageIsAnEmptyFrame) {
 // ---------------------------------------------------------------------------------------------------
 // Helper processes on the loopback interface, killed by pid at the end of each test.
 using ptzmr::testing::ChildProcess;
+using ptzmr::testing::RtspServer;
 
-constexpr const char* kRtspServer = R"(
-import sys, gi
-gi.require_version('Gst', '1.0'); gi.require_version('GstRtspServer', '1.0')
-from gi.repository import Gst, GstRtspServer, GstRtsp, GLib
-Gst.init(None)
-server = GstRtspServer.RTSPServer()
-server.set_address('127.0.0.1')
-server.set_service(sys.argv[1])
-factory = GstRtspServer.RTSPMediaFactory()
-factory.set_launch('( videotestsrc is-live=true pattern=ball ! video/x-raw,width=320,height=240,'
-                   'framerate=25/1 ! x264enc tune=zerolatency speed-preset=ultrafast key-int-max=25 ! '
-                   'rtph264pay name=pay0 pt=96 config-interval=1 )')
-factory.set_shared(True)
-factory.set_protocols(GstRtsp.RTSPLowerTrans.TCP)
-server.get_mount_points().add_factory('/test', factory)
-server.attach(None)
-print(server.get_bound_port(), flush=True)
-loop = GLib.MainLoop()
-GLib.timeout_add_seconds(int(sys.argv[2]), loop.quit)   # never outlives the test
-loop.run()
-)";
-
-std::unique_ptr<ChildProcess> StartRtspServer(const TempDir& dir, const std::string& port, int* bound_port) {
-  const auto script = dir / "rtsp_server.py";
-  if (!std::filesystem::exists(script))
-    std::ofstream(script) << kRtspServer;
-  auto server = std::make_unique<ChildProcess>(
-      std::vector<std::string>{"/usr/bin/python3", script.string(), port, "60"});
-  const std::string line = server->FirstLine(15.0);
-  *bound_port = line.empty() ? 0 : std::atoi(line.c_str());
-  return server;
+// A moving ball at 25 frames/s, H.264 at 320 × 240, on rtsp://127.0.0.1:PORT/test.
+ptzmr::testing::RtspServerOptions BallStream() {
+  ptzmr::testing::RtspServerOptions options;
+  options.launch =
+      "videotestsrc is-live=true pattern=ball ! video/x-raw,width=320,height=240,framerate=25/1 ! "
+      "x264enc tune=zerolatency speed-preset=ultrafast key-int-max=25 ! "
+      "rtph264pay name=pay0 pt=96 config-interval=1";
+  options.mount = "/test";
+  options.lifetime_s = 60.0;
+  return options;
 }
 
 VideoSourceOptions StreamOptions() {
@@ -214,12 +195,9 @@ VideoSourceOptions StreamOptions() {
 
 TEST(VideoSourceStream, ReadsRtspFromLoopbackAndDropsWhenBehind) {
   setenv("OPENCV_FFMPEG_CAPTURE_OPTIONS", "rtsp_transport;tcp", 1);
-  TempDir dir;
-  int port = 0;
-  auto server = StartRtspServer(dir, "0", &port);
-  ASSERT_GT(port, 0) << "the GStreamer RTSP server did not start (python3-gi, gir1.2-gst-rtsp-server-1.0)";
-  const std::string url = "rtsp://127.0.0.1:" + std::to_string(port) + "/test";
-  auto source = VideoSource::Open(url, StreamOptions());
+  RtspServer server(BallStream());
+  ASSERT_TRUE(server.Start()) << server.error();
+  auto source = VideoSource::Open(server.url(), StreamOptions());
   EXPECT_TRUE(source->live());
   EXPECT_EQ(source->kind(), VideoSourceKind::kStream);
   VideoFrame frame;
@@ -244,22 +222,19 @@ TEST(VideoSourceStream, ReadsRtspFromLoopbackAndDropsWhenBehind) {
 
 TEST(VideoSourceStream, ReconnectsAfterTheServerIsKilledMidway) {
   setenv("OPENCV_FFMPEG_CAPTURE_OPTIONS", "rtsp_transport;tcp", 1);
-  TempDir dir;
-  int port = 0;
-  auto server = StartRtspServer(dir, "0", &port);
-  ASSERT_GT(port, 0);
-  const std::string url = "rtsp://127.0.0.1:" + std::to_string(port) + "/test";
-  auto source = VideoSource::Open(url, StreamOptions());
+  RtspServer server(BallStream());
+  ASSERT_TRUE(server.Start()) << server.error();
+  const int port = server.port();
+  auto source = VideoSource::Open(server.url(), StreamOptions());
   VideoFrame frame;
   for (int i = 0; i < 10; ++i)
     ASSERT_TRUE(source->Read(&frame)) << source->end_reason();
   const long long index_before = frame.index;
-  server->Kill();
+  server.Kill();
   // The server comes back on the same port after a second; the source must find it again.
   std::thread restart([&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-    int again = 0;
-    server = StartRtspServer(dir, std::to_string(port), &again);
+    server.Start({}, port);
   });
   // Frames buffered before the kill may still come; read until the source has reconnected and
   // delivered frames from the new server (bounded in time).
@@ -273,7 +248,7 @@ TEST(VideoSourceStream, ReconnectsAfterTheServerIsKilledMidway) {
   }
   restart.join();
   EXPECT_TRUE(got) << source->end_reason();
-  EXPECT_EQ(after_reconnect, 10);
+  EXPECT_EQ(after_reconnect, 10) << server.error(); // empty unless the restart failed
   EXPECT_GT(frame.index, index_before);
   EXPECT_GE(source->stats().reconnects, 1);
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 30.0);
@@ -281,16 +256,14 @@ TEST(VideoSourceStream, ReconnectsAfterTheServerIsKilledMidway) {
 
 TEST(VideoSourceStream, GivesUpWithAReasonWhenTheStreamNeverComesBack) {
   setenv("OPENCV_FFMPEG_CAPTURE_OPTIONS", "rtsp_transport;tcp", 1);
-  TempDir dir;
-  int port = 0;
-  auto server = StartRtspServer(dir, "0", &port);
-  ASSERT_GT(port, 0);
+  RtspServer server(BallStream());
+  ASSERT_TRUE(server.Start()) << server.error();
   VideoSourceOptions options = StreamOptions();
   options.max_reconnects = 2;
-  auto source = VideoSource::Open("rtsp://127.0.0.1:" + std::to_string(port) + "/test", options);
+  auto source = VideoSource::Open(server.url(), options);
   VideoFrame frame;
   ASSERT_TRUE(source->Read(&frame));
-  server->Kill();
+  server.Kill();
   const auto start = std::chrono::steady_clock::now();
   int n = 0;
   while (source->Read(&frame) && n < 1000)

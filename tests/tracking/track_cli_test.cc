@@ -1,7 +1,7 @@
-// `ptzmr track` on a live RTSP stream served on 127.0.0.1 by Debian's GStreamer RTSP server (python3-gi,
-// the same server as tests/io/video_source_test.cc, here fed with rendered frames of the built-in
-// scene): poses come out `tracked` and accurate; a stream killed midway and restarted is reconnected
-// to and tracked again; Ctrl-C during a reconnection ends the run at once.
+// `ptzmr track` on a live RTSP stream served on 127.0.0.1 by Debian's GStreamer RTSP server
+// (testing/rtsp_server.h, as in tests/io/video_source_test.cc, here fed with rendered frames of the
+// built-in scene): poses come out `tracked` and accurate; a stream killed midway and restarted is
+// reconnected to and tracked again; Ctrl-C during a reconnection ends the run at once.
 //
 // The stream loops a palindrome of a slow move (forward then backward, so the loop is seamless) at
 // 25 frames/s, H.264 at 640 × 360. Live mode drops frames when behind, so stream frames do not map to
@@ -17,6 +17,7 @@
 #include "ptzmr/synth/view_render.h"
 #include "testing/child_process.h"
 #include "testing/exact_view_map.h"
+#include "testing/rtsp_server.h"
 #include "testing/testing.h"
 
 #include <Eigen/Core>
@@ -51,33 +52,21 @@ constexpr int kStillFrame = 28;
 // (FirstLine) or a file, stderr to a file or /dev/null.
 using ptzmr::testing::ChildProcess;
 
-// Serves DIR/f%05d.jpg in a loop at 25 frames/s as H.264 on rtsp://127.0.0.1:PORT/live for LIFETIME s.
-constexpr const char* kRtspServer = R"(
-import sys, gi
-gi.require_version('Gst', '1.0'); gi.require_version('GstRtspServer', '1.0')
-from gi.repository import Gst, GstRtspServer, GstRtsp, GLib
-Gst.init(None)
-server = GstRtspServer.RTSPServer()
-server.set_address('127.0.0.1')
-server.set_service(sys.argv[1])
-factory = GstRtspServer.RTSPMediaFactory()
-factory.set_launch('( multifilesrc location=' + sys.argv[2] + '/f%05d.jpg loop=true '
-                   'caps=image/jpeg,framerate=25/1 ! jpegdec ! videoconvert ! video/x-raw,format=I420 ! '
-                   'x264enc tune=zerolatency speed-preset=ultrafast key-int-max=25 bitrate=4000 ! '
-                   'rtph264pay name=pay0 pt=96 config-interval=1 )')
-factory.set_shared(True)
-factory.set_protocols(GstRtsp.RTSPLowerTrans.TCP)
-server.get_mount_points().add_factory('/live', factory)
-server.attach(None)
-print(server.get_bound_port(), flush=True)
-loop = GLib.MainLoop()
-GLib.timeout_add_seconds(int(sys.argv[3]), loop.quit)   # never outlives the test
-loop.run()
-)";
+// Serves FOLDER/f%05d.jpg in a loop at 25 frames/s as H.264 on rtsp://127.0.0.1:PORT/live for 40 s.
+ptzmr::testing::RtspServerOptions FramesStream() {
+  ptzmr::testing::RtspServerOptions options;
+  options.launch = "multifilesrc location=\"{media}/f%05d.jpg\" loop=true caps=image/jpeg,framerate=25/1 ! "
+                   "jpegdec ! videoconvert ! video/x-raw,format=I420 ! "
+                   "x264enc tune=zerolatency speed-preset=ultrafast key-int-max=25 bitrate=4000 ! "
+                   "rtph264pay name=pay0 pt=96 config-interval=1";
+  options.mount = "/live";
+  options.lifetime_s = 40.0;
+  return options;
+}
 
 struct StreamScene {
   TempDir dir;
-  fs::path map, frames, still, script;
+  fs::path map, frames, still;
   std::vector<PtzPose> move; // the rendered poses
 };
 
@@ -113,27 +102,14 @@ void MakeStreamScene(StreamScene* s) {
     fs::copy_file(s->frames / "f00028.jpg", s->still / name);
   }
   static_assert(kStillFrame == 28);
-  s->script = s->dir / "rtsp_server.py";
-  std::ofstream(s->script) << kRtspServer;
 }
 
-// Serves `frames` (the move by default) on `port` (0: any free one).
-std::unique_ptr<ChildProcess> StartServer(const StreamScene& s, int port, int* bound_port,
-                                          const fs::path& frames = {}) {
-  auto server = std::make_unique<ChildProcess>(
-      std::vector<std::string>{"/usr/bin/python3", s.script.string(), std::to_string(port),
-                               (frames.empty() ? s.frames : frames).string(), "40"});
-  const std::string line = server->FirstLine(15.0);
-  *bound_port = line.empty() ? 0 : std::atoi(line.c_str());
-  return server;
-}
-
-std::unique_ptr<ChildProcess> StartTrack(const StreamScene& s, int port, const fs::path& poses,
+std::unique_ptr<ChildProcess> StartTrack(const StreamScene& s, const std::string& url, const fs::path& poses,
                                          const fs::path& err) {
   return std::make_unique<ChildProcess>(
       std::vector<std::string>{ptzmr::testing::PtzmrBinary().string(), "-q", "track", "--map", s.map.string(),
-                               "--video", "rtsp://127.0.0.1:" + std::to_string(port) + "/live", "--out",
-                               poses.string(), "--read-timeout", "1.5", "--max-reconnects", "8", "--jsonl"},
+                               "--video", url, "--out", poses.string(), "--read-timeout", "1.5",
+                               "--max-reconnects", "8", "--jsonl"},
       s.dir / "stdout.txt", err);
 }
 
@@ -223,27 +199,57 @@ int Reported(const std::string& err, const std::string& what) {
   return std::regex_search(err, m, pattern) ? std::stoi(m[1].str()) : -1;
 }
 
+// Each test serves rendered frames on a free port, runs `ptzmr track` on that stream and ends it with
+// Ctrl-C; the server and ptzmr track are killed when the test ends, whatever happened.
 class TrackRtsp : public ::testing::Test {
 protected:
   void SetUp() override {
     setenv("OPENCV_FFMPEG_CAPTURE_OPTIONS", "rtsp_transport;tcp", 1);
     MakeStreamScene(&scene_);
+    poses_ = scene_.dir / "poses.csv";
+    err_ = scene_.dir / "stderr.txt";
   }
+
+  // Serves `frames` on a free port and starts ptzmr track on it; with tracked_rows > 0, waits (at most
+  // 30 s) until it has tracked that many frames. Call through ASSERT_NO_FATAL_FAILURE.
+  void StartStreamAndTrack(const fs::path& frames, int tracked_rows = 0) {
+    ASSERT_TRUE(server_.Start(frames)) << server_.error();
+    track_ = StartTrack(scene_, server_.url(), poses_, err_);
+    if (tracked_rows > 0) {
+      ASSERT_TRUE(WaitForTrackedRows(scene_.dir / "stdout.txt", tracked_rows, 30.0)) << Slurp(err_);
+    }
+  }
+
+  struct TrackEnd {
+    int status = -1;     // ptzmr track's exit status; -1: killed after the timeout
+    double took_s = 0.0; // from Ctrl-C to its exit
+    std::string log;     // its stderr
+  };
+  // Ctrl-C to ptzmr track, then up to timeout_s for its exit.
+  TrackEnd InterruptTrack(double timeout_s) {
+    TrackEnd end;
+    const auto start = std::chrono::steady_clock::now();
+    end.status = track_->Stop(SIGINT, timeout_s);
+    end.took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    end.log = Slurp(err_);
+    return end;
+  }
+
   StreamScene scene_;
+  fs::path poses_, err_;
+  ptzmr::testing::RtspServer server_{FramesStream()};
+  std::unique_ptr<ChildProcess> track_; // declared last: killed first, before the server
 };
 
 TEST_F(TrackRtsp, PosesALiveStreamAsTracked) {
-  int port = 0;
-  auto server = StartServer(scene_, 0, &port);
-  ASSERT_GT(port, 0) << "the GStreamer RTSP server did not start (python3-gi, gir1.2-gst-rtsp-server-1.0)";
-  const fs::path poses = scene_.dir / "poses.csv", err = scene_.dir / "stderr.txt";
-  auto track = StartTrack(scene_, port, poses, err);
+  ASSERT_NO_FATAL_FAILURE(StartStreamAndTrack(scene_.frames));
   std::this_thread::sleep_for(std::chrono::seconds(6));
-  EXPECT_EQ(track->Stop(SIGINT, 15.0), 0) << Slurp(err); // interrupted: the poses read are written
-  const std::string log = Slurp(err);
+  const TrackEnd end = InterruptTrack(15.0);
+  EXPECT_EQ(end.status, 0) << end.log; // interrupted: the poses read are written
+  const std::string& log = end.log;
   EXPECT_NE(log.find("interrupted"), std::string::npos) << log;
-  ASSERT_TRUE(fs::exists(poses)) << log;
-  const std::vector<FramePoseRow> rows = ReadFramePoses(poses);
+  ASSERT_TRUE(fs::exists(poses_)) << log;
+  const std::vector<FramePoseRow> rows = ReadFramePoses(poses_);
   ASSERT_GE(rows.size(), 50u) << log; // ≈ 25 frames/s for the seconds after the connection
   for (std::size_t i = 1; i < rows.size(); ++i)
     EXPECT_EQ(rows[i].frame, rows[i - 1].frame + 1);
@@ -274,23 +280,17 @@ std::vector<FramePoseRow> RowsAfterTheCut(const std::vector<FramePoseRow>& rows,
 // view, not the old pose's neighbourhood matched to the neighbouring windows (issue 4's flake: before
 // the fix every run of this test gave that row 4.46° off in pan with 20 inliers).
 TEST_F(TrackRtsp, ReconnectsAfterTheStreamIsKilledAndTracksAgain) {
-  int port = 0;
-  auto server = StartServer(scene_, 0, &port, scene_.still);
-  ASSERT_GT(port, 0);
-  const fs::path poses = scene_.dir / "poses.csv", err = scene_.dir / "stderr.txt";
-  auto track = StartTrack(scene_, port, poses, err);
-  ASSERT_TRUE(WaitForTrackedRows(scene_.dir / "stdout.txt", 5, 30.0)) << Slurp(err);
-  server->Kill(); // midway: the tracker sees the stream stop
+  ASSERT_NO_FATAL_FAILURE(StartStreamAndTrack(scene_.still, 5));
+  server_.Kill(); // midway: the tracker sees the stream stop
   std::this_thread::sleep_for(std::chrono::seconds(1));
-  int again = 0;
-  server = StartServer(scene_, port, &again);
-  ASSERT_EQ(again, port);
+  ASSERT_TRUE(server_.Start(scene_.frames, server_.port())) << server_.error(); // the same port
   std::this_thread::sleep_for(std::chrono::seconds(5));
-  EXPECT_EQ(track->Stop(SIGINT, 15.0), 0) << Slurp(err);
-  const std::string log = Slurp(err);
+  const TrackEnd end = InterruptTrack(15.0);
+  EXPECT_EQ(end.status, 0) << end.log;
+  const std::string& log = end.log;
   EXPECT_GE(Reported(log, "reconnects"), 1) << log;
-  ASSERT_TRUE(fs::exists(poses)) << log;
-  const std::vector<FramePoseRow> rows = ReadFramePoses(poses);
+  ASSERT_TRUE(fs::exists(poses_)) << log;
+  const std::vector<FramePoseRow> rows = ReadFramePoses(poses_);
   ASSERT_GE(rows.size(), 60u) << log;
   for (std::size_t i = 1; i < rows.size(); ++i)
     EXPECT_EQ(rows[i].frame, rows[i - 1].frame + 1);
@@ -340,24 +340,17 @@ TEST_F(TrackRtsp, ReconnectsAfterTheStreamIsKilledAndTracksAgain) {
 // Ctrl-C while the stream is gone and ptzmr track waits to reconnect (backoffs of up to 8 s, opens of
 // up to 10 s): it stops at once (0.1 s polls, the threads joined) and writes the poses read.
 TEST_F(TrackRtsp, InterruptedWhileReconnectingEndsAtOnce) {
-  int port = 0;
-  auto server = StartServer(scene_, 0, &port, scene_.still);
-  ASSERT_GT(port, 0);
-  const fs::path poses = scene_.dir / "poses.csv", err = scene_.dir / "stderr.txt";
-  auto track = StartTrack(scene_, port, poses, err);
-  ASSERT_TRUE(WaitForTrackedRows(scene_.dir / "stdout.txt", 5, 30.0)) << Slurp(err);
-  server->Kill();                                               // for good
+  ASSERT_NO_FATAL_FAILURE(StartStreamAndTrack(scene_.still, 5));
+  server_.Kill();                                               // for good
   std::this_thread::sleep_for(std::chrono::milliseconds(3500)); // read timeout 1.5 s, then backoffs
-  const auto start = std::chrono::steady_clock::now();
-  const int status = track->Stop(SIGINT, 5.0);
-  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const std::string log = Slurp(err);
-  EXPECT_EQ(status, 0) << log;
-  EXPECT_LT(took_s, 2.5) << log; // without the cancellation: all 8 attempts, 40 s of backoff
+  const TrackEnd end = InterruptTrack(5.0);
+  const std::string& log = end.log;
+  EXPECT_EQ(end.status, 0) << log;
+  EXPECT_LT(end.took_s, 2.5) << log; // without the cancellation: all 8 attempts, 40 s of backoff
   EXPECT_NE(log.find("reconnecting"), std::string::npos) << log;
   EXPECT_NE(log.find("interrupted"), std::string::npos) << log;
-  ASSERT_TRUE(fs::exists(poses)) << log;
-  EXPECT_GE(ReadFramePoses(poses).size(), 5u) << log;
+  ASSERT_TRUE(fs::exists(poses_)) << log;
+  EXPECT_GE(ReadFramePoses(poses_).size(), 5u) << log;
 }
 
 } // namespace
