@@ -135,6 +135,16 @@ MapBuildReport BuildMap(const std::filesystem::path& views_dir, const MapBuildOp
   report.timings.pairwise_s = report.poses.pairwise_seconds;
   report.timings.bundle_s = report.poses.bundle_seconds;
   report.timings.refine_s = report.poses.refine_seconds;
+  if (options.photometric_posing) {
+    report.photometric = PoseLeftOutViews(views, intrinsics, options.photometric, &report.poses);
+    report.timings.photometric_s = report.photometric.seconds;
+    if (!options.quiet && report.photometric.attempted > 0)
+      std::fprintf(stderr, "photometric alignment: %d of %d left-out views posed\n", report.photometric.posed,
+                   report.photometric.attempted);
+    for (const std::string& note : report.photometric.notes)
+      if (!options.quiet)
+        std::fprintf(stderr, "  posed photometrically: %s\n", note.c_str());
+  }
   for (const DroppedView& d : report.poses.dropped)
     report.dropped_views.push_back(d.name + ": " + d.reason);
 

@@ -2,7 +2,8 @@
 // pipeline on the same background images, in one run:
 //   ptzmr       stage 2 as `ptzmr map` runs it: SIFT (offset-corrected, at the pose detection scale,
 //               views in parallel) → candidate pairs from the readings → pairwise rotation RANSAC →
-//               matches refined at full resolution → Ceres bundle adjustment (view_graph.h)
+//               matches refined at full resolution → Ceres bundle adjustment (view_graph.h) →
+//               left-out views with readings posed by direct alignment (photometric_align.h)
 //   cv-stitcher cv::Stitcher PANORAMA with SIFT and detail::BundleAdjusterRay, estimateTransform()
 //   cv-detail   the detail stages as OpenCV's samples/cpp/stitching_detailed.cpp configures them
 //               (SIFT, BestOf2NearestMatcher match_conf 0.3, leaveBiggestComponent conf 1,
@@ -159,7 +160,11 @@ Result RunPtzmr(const std::vector<cv::Mat>& images, const std::vector<std::strin
   const auto intrinsics = ptzmr::CameraIntrinsics::Centered(images[0].cols, images[0].rows);
   ptzmr::ViewPosesOptions options = map.poses;
   options.bundle.num_threads = 2;
-  const ptzmr::ViewPosesReport report = ptzmr::EstimateViewPoses(views, intrinsics, options);
+  ptzmr::ViewPosesReport report = ptzmr::EstimateViewPoses(views, intrinsics, options);
+  // Left-out views with readings by direct alignment, as BuildMap does (photometric_align.h).
+  ptzmr::PhotometricPosingReport photometric;
+  if (map.photometric_posing)
+    photometric = ptzmr::PoseLeftOutViews(views, intrinsics, map.photometric, &report);
   r.seconds = Seconds(start);
   r.cpu_seconds = CpuSeconds() - cpu_start;
   std::printf(
@@ -168,6 +173,8 @@ Result RunPtzmr(const std::vector<cv::Mat>& images, const std::vector<std::strin
       sift_seconds, sift.detection_scale, report.pairwise_seconds, report.num_candidate_pairs,
       report.num_verified_pairs, report.refine_seconds, report.num_refined_pairs, report.num_refined_matches,
       report.bundle_seconds, report.bundle.num_matches, report.bundle.iterations, report.bundle.final_rms_px);
+  std::printf("ptzmr photometric: %d of %d left-out views posed (%.3f s)\n", photometric.posed,
+              photometric.attempted, photometric.seconds);
   for (const ptzmr::DroppedView& d : report.dropped)
     std::printf("ptzmr dropped %s: %s\n", d.name.c_str(), d.reason.c_str());
   for (std::size_t i = 0; i < images.size(); ++i)
@@ -325,6 +332,8 @@ int main(int argc, char** argv) {
   app.add_option("--max-refined", map.poses.max_refined_per_pair,
                  "ptzmr: inliers refined per pair, spread over the image (0 = all)")
       ->capture_default_str();
+  app.add_flag("!--no-photometric", map.photometric_posing,
+               "ptzmr: leave out views SIFT cannot pose instead of aligning them photometrically");
   app.add_option("--max-matching", map.poses.max_matching_features,
                  "ptzmr: strongest features matched per view (0 = all)")
       ->capture_default_str();

@@ -79,6 +79,9 @@ void RunMap(const MapCommandOptions& o) {
   const BundleReport& ba = report.poses.bundle;
   std::printf("views: %zu posed, %zu left out (%d frames)\n", report.map.views.size(),
               report.dropped_views.size(), report.num_frames);
+  if (report.photometric.attempted > 0)
+    std::printf("photometric alignment: %d of %d left-out views posed (%.2f s)\n", report.photometric.posed,
+                report.photometric.attempted, report.photometric.seconds);
   std::printf("pairs: %d candidates, %d verified; bundle adjustment: %d of %d matches kept, rms %.3f px, "
               "median %.3f px, pan offset to readings %.4f deg\n",
               report.poses.num_candidate_pairs, report.poses.num_verified_pairs, ba.num_inliers,

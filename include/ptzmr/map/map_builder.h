@@ -1,7 +1,9 @@
 // The map builder (`ptzmr map`): background views → poses → seamless panorama → key-ray map.
 //
 //   stage 1  one background per view from its frames (background.h, MedianBackground)
-//   stage 2  SIFT on every background, pairwise rotations, global bundle adjustment (view_graph.h)
+//   stage 2  SIFT on every background, pairwise rotations, global bundle adjustment (view_graph.h);
+//            views left out of it (too few features, no verified pair) but with readings are then
+//            aligned photometrically against the posed views (photometric_align.h)
 //   stage 2b backgrounds by consensus with the neighbouring views (consensus.h), for the panorama
 //   stage 3  the equirectangular panorama at the poses (panorama.h, ComposePanorama)
 //   stage 4  the key-ray map of all features at the poses (keyray_map.h, KeyRayMap::Build)
@@ -16,6 +18,7 @@
 #include "ptzmr/map/keyray_map.h"
 #include "ptzmr/map/map_file.h"
 #include "ptzmr/map/panorama.h"
+#include "ptzmr/map/photometric_align.h"
 #include "ptzmr/map/view_graph.h"
 
 #include <filesystem>
@@ -31,6 +34,8 @@ struct MapBuildOptions {
   PanoramaOptions panorama;
   KeyRayBuildOptions keyrays;
   ConsensusOptions consensus;
+  PhotometricAlignOptions photometric;
+  bool photometric_posing = true;    // stage 2: left-out views with readings by direct alignment
   bool consensus_backgrounds = true; // stage 2b (frames are read a second time)
   bool make_panorama = true;         // stage 3 (the map is usable for tracking without it)
   bool quiet = true;                 // no progress output
@@ -56,6 +61,7 @@ struct MapBuildTimings {
   double pairwise_s = 0.0;      // stage 2: matching and pairwise rotations
   double refine_s = 0.0;        // stage 2: match refinement
   double bundle_s = 0.0;        // stage 2: bundle adjustment
+  double photometric_s = 0.0;   // stage 2: photometric posing of left-out views
   double consensus_s = 0.0;     // stage 2b
   double panorama_s = 0.0;      // stage 3
   double keyrays_s = 0.0;       // stage 4
@@ -67,6 +73,7 @@ struct MapBuildReport {
   std::vector<std::string> dropped_views; // "name: reason", in views.csv order
   std::vector<std::string> view_names;    // every view of views.csv, in order of first appearance
   ViewPosesReport poses;                  // indexed like view_names
+  PhotometricPosingReport photometric;    // views posed by direct alignment (part of poses.kept)
   KeyRayBuildStats keyray_stats;
   int num_frames = 0;
   MapBuildTimings timings;

@@ -1,0 +1,465 @@
+#include "ptzmr/map/photometric_align.h"
+
+#include "ptzmr/geometry/rotation.h"
+#include "ptzmr/util/error.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <opencv2/imgproc.hpp>
+
+namespace ptzmr {
+namespace {
+
+// d R_y(θ) / dθ and d R_x(φ) / dφ (CONVENTIONS §1).
+Eigen::Matrix3d RotationYDerivative(double a) {
+  Eigen::Matrix3d d;
+  d << -std::sin(a), 0, std::cos(a), 0, 0, 0, -std::cos(a), 0, -std::sin(a);
+  return d;
+}
+Eigen::Matrix3d RotationXDerivative(double a) {
+  Eigen::Matrix3d d;
+  d << 0, 0, 0, 0, -std::sin(a), -std::cos(a), 0, std::cos(a), -std::sin(a);
+  return d;
+}
+
+// Projection q (camera frame) → pixel and its 2×3 derivative.
+bool Project(const Eigen::Vector3d& q, double focal, double cx, double cy, Eigen::Vector2d* pixel,
+             Eigen::Matrix<double, 2, 3>* d_q) {
+  if (!(q.z() > 1e-9))
+    return false;
+  const double iz = 1.0 / q.z();
+  *pixel = {focal * q.x() * iz + cx, focal * q.y() * iz + cy};
+  if (d_q != nullptr)
+    *d_q << focal * iz, 0.0, -focal * q.x() * iz * iz, 0.0, focal * iz, -focal * q.y() * iz * iz;
+  return true;
+}
+
+// The warp of one (target pose, reference pose) pair with its rotations precomputed: q = M c,
+// dq/dpan = A c, dq/dtilt = B c, dq/dln f = M (−c_x, −c_y, 0) with c = ((x − cx)/f, (y − cy)/f, 1).
+struct Warp {
+  Eigen::Matrix3d m, a, b;
+  double focal = 1.0, ref_focal = 1.0, cx = 0.0, cy = 0.0;
+  Warp(const PtzPose& target, const PtzPose& reference, const CameraIntrinsics& intrinsics) {
+    const Eigen::Matrix3d ry = RotationY(target.pan_rad), rx = RotationX(target.tilt_rad);
+    const Eigen::Matrix3d ref_from_mount = MountFromCam(reference.pan_rad, reference.tilt_rad).transpose();
+    m = ref_from_mount * ry * rx;
+    a = ref_from_mount * RotationYDerivative(target.pan_rad) * rx;
+    b = ref_from_mount * ry * RotationXDerivative(target.tilt_rad);
+    focal = target.focal_px, ref_focal = reference.focal_px, cx = intrinsics.cx, cy = intrinsics.cy;
+  }
+  bool Apply(double x, double y, Eigen::Vector2d* pixel, Eigen::Matrix<double, 2, 3>* d_target) const {
+    const Eigen::Vector3d c((x - cx) / focal, (y - cy) / focal, 1.0);
+    const Eigen::Vector3d q = m * c;
+    Eigen::Matrix<double, 2, 3> d_q;
+    if (!Project(q, ref_focal, cx, cy, pixel, d_target != nullptr ? &d_q : nullptr))
+      return false;
+    if (d_target != nullptr) {
+      Eigen::Matrix3d d_ray;
+      d_ray.col(0) = a * c;
+      d_ray.col(1) = b * c;
+      d_ray.col(2) = m * Eigen::Vector3d(-c.x(), -c.y(), 0.0);
+      *d_target = d_q * d_ray;
+    }
+    return true;
+  }
+};
+
+// One pyramid level of a view: CV_32FC3 (value, d/dx, d/dy) and its intrinsics (pixel x of level k is
+// x_0 / 2^k: cv::pyrDown's kernel is centred on the even pixels).
+struct Level {
+  cv::Mat image;
+  CameraIntrinsics intrinsics;
+  double scale = 1.0;
+};
+
+cv::Mat GreyFloat(const cv::Mat& image) {
+  Require(!image.empty(), "photometric alignment: empty image");
+  cv::Mat grey;
+  if (image.type() == CV_32FC3) {
+    cv::extractChannel(image, grey, 0);
+  } else if (image.channels() == 3) {
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  } else if (image.channels() == 4) {
+    cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY);
+  } else {
+    grey = image;
+  }
+  cv::Mat out;
+  grey.convertTo(out, CV_32F, grey.depth() == CV_16U ? 1.0 / 257.0 : 1.0);
+  return out;
+}
+
+cv::Mat WithGradients(const cv::Mat& value) {
+  const cv::Mat kernel = (cv::Mat_<float>(1, 3) << -0.5f, 0.0f, 0.5f);
+  cv::Mat gx, gy, out;
+  cv::filter2D(value, gx, CV_32F, kernel, cv::Point(-1, -1), 0.0, cv::BORDER_REPLICATE);
+  cv::filter2D(value, gy, CV_32F, kernel.t(), cv::Point(-1, -1), 0.0, cv::BORDER_REPLICATE);
+  cv::merge(std::vector<cv::Mat>{value, gx, gy}, out);
+  return out;
+}
+
+std::vector<Level> BuildPyramid(const cv::Mat& image, const CameraIntrinsics& intrinsics,
+                                const PhotometricAlignOptions& options) {
+  cv::Mat value = GreyFloat(image);
+  Require(value.cols == intrinsics.width && value.rows == intrinsics.height,
+          "photometric alignment: image size differs from the intrinsics");
+  cv::GaussianBlur(value, value, cv::Size(), options.blur_sigma_px);
+  std::vector<Level> levels;
+  double scale = 1.0;
+  while (true) {
+    Level level;
+    level.image = WithGradients(value);
+    level.scale = scale;
+    level.intrinsics = intrinsics;
+    level.intrinsics.width = value.cols, level.intrinsics.height = value.rows;
+    level.intrinsics.cx = intrinsics.cx * scale, level.intrinsics.cy = intrinsics.cy * scale;
+    levels.push_back(std::move(level));
+    if (value.cols / 2 < options.min_level_width || value.rows / 2 < 8)
+      break;
+    cv::Mat down;
+    cv::pyrDown(value, down);
+    value = down;
+    scale *= 0.5;
+  }
+  return levels;
+}
+
+bool Bilinear3(const cv::Mat& image, double x, double y, Eigen::Vector3d* value) {
+  const double fx = std::floor(x), fy = std::floor(y);
+  const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= image.cols || y0 + 1 >= image.rows)
+    return false;
+  const double ax = x - fx, ay = y - fy;
+  const float* r0 = image.ptr<float>(y0) + 3 * x0;
+  const float* r1 = image.ptr<float>(y0 + 1) + 3 * x0;
+  for (int c = 0; c < 3; ++c) {
+    const double top = double(r0[c]) + ax * double(r0[c + 3] - r0[c]);
+    const double bottom = double(r1[c]) + ax * double(r1[c + 3] - r1[c]);
+    (*value)[c] = top + ay * (bottom - top);
+  }
+  return true;
+}
+
+PtzPose Scaled(const PtzPose& pose, double scale) {
+  return {pose.pan_rad, pose.tilt_rad, pose.focal_px * scale};
+}
+
+// Pixel units of the three parameters (pan, tilt: focal; ln f: half the image width).
+Eigen::Vector3d PixelUnits(const PtzPose& pose, const CameraIntrinsics& intrinsics) {
+  return {pose.focal_px, pose.focal_px, 0.5 * intrinsics.width};
+}
+
+double Median(std::vector<double>& v) {
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// The residuals of one level at one pose: per (target pixel, reference) the residual and Jacobian.
+struct Sample {
+  int pixel = 0, reference = 0;
+  double residual = 0.0, reference_value = 0.0;
+  Eigen::Vector3d d_pose;
+};
+
+struct Alignment {
+  PtzPose pose;
+  std::vector<double> gain, offset;
+  int iterations = 0;
+  bool converged = false;
+  double noise = 0.0;
+};
+
+class Aligner {
+public:
+  Aligner(const std::vector<Level>& target, const std::vector<std::vector<Level>>& references,
+          const std::vector<PtzPose>& reference_poses, const PhotometricAlignOptions& options)
+      : target_(target), references_(references), reference_poses_(reference_poses), options_(options) {}
+
+  // Residuals of level k at (pose, gains, offsets); `seen` (optional) counts target pixels seen.
+  std::vector<Sample> Residuals(std::size_t k, const Alignment& a, std::vector<char>* seen) const {
+    const Level& t = target_[k];
+    const PtzPose pose = Scaled(a.pose, t.scale);
+    std::vector<Sample> samples;
+    const int w = t.image.cols, h = t.image.rows;
+    if (seen != nullptr)
+      seen->assign(static_cast<std::size_t>(w * h), 0);
+    for (std::size_t j = 0; j < references_.size(); ++j) {
+      const Level& r = references_[j][k];
+      const Warp warp(pose, Scaled(reference_poses_[j], r.scale), t.intrinsics);
+      for (int y = 1; y + 1 < h; ++y) {
+        const float* row = t.image.ptr<float>(y);
+        for (int x = 1; x + 1 < w; ++x) {
+          Eigen::Vector2d u;
+          Eigen::Matrix<double, 2, 3> d_u;
+          if (!warp.Apply(x, y, &u, nullptr))
+            continue;
+          Eigen::Vector3d v;
+          if (u.x() < 1.0 || u.y() < 1.0 || u.x() > r.image.cols - 2.0 || u.y() > r.image.rows - 2.0 ||
+              !Bilinear3(r.image, u.x(), u.y(), &v))
+            continue;
+          warp.Apply(x, y, &u, &d_u);
+          Sample s;
+          s.pixel = y * w + x;
+          s.reference = static_cast<int>(j);
+          s.reference_value = v[0];
+          s.residual = a.gain[j] * v[0] + a.offset[j] - double(row[3 * x]);
+          s.d_pose = a.gain[j] * (d_u.transpose() * Eigen::Vector2d(v[1], v[2]));
+          samples.push_back(s);
+          if (seen != nullptr)
+            (*seen)[static_cast<std::size_t>(s.pixel)] = 1;
+        }
+      }
+    }
+    return samples;
+  }
+
+  double RobustScale(const std::vector<Sample>& samples) const {
+    std::vector<double> abs_residuals;
+    abs_residuals.reserve(samples.size());
+    for (const Sample& s : samples)
+      abs_residuals.push_back(std::abs(s.residual));
+    const double mad = abs_residuals.empty() ? 0.0 : 1.4826 * Median(abs_residuals);
+    return std::max(mad, options_.min_noise_level);
+  }
+
+  // Gauss–Newton on level k until the step is below `tolerance_px`.
+  void SolveLevel(std::size_t k, double tolerance_px, Alignment* a) const {
+    const std::size_t m = references_.size(), n = 3 + 2 * m;
+    const Level& t = target_[k];
+    a->converged = false;
+    for (int it = 0; it < options_.max_iterations; ++it) {
+      const std::vector<Sample> samples = Residuals(k, *a, nullptr);
+      if (samples.size() < 20)
+        return;
+      a->noise = RobustScale(samples);
+      const double threshold = options_.huber_k * a->noise;
+      Eigen::MatrixXd hessian =
+          Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n));
+      Eigen::VectorXd gradient = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(n));
+      for (const Sample& s : samples) {
+        const double weight = std::abs(s.residual) <= threshold ? 1.0 : threshold / std::abs(s.residual);
+        const Eigen::Index g = 3 + 2 * s.reference;
+        double jac[5] = {s.d_pose[0], s.d_pose[1], s.d_pose[2], s.reference_value, 1.0};
+        const Eigen::Index index[5] = {0, 1, 2, g, g + 1};
+        for (int p = 0; p < 5; ++p) {
+          gradient[index[p]] += weight * jac[p] * s.residual;
+          for (int q = 0; q < 5; ++q)
+            hessian(index[p], index[q]) += weight * jac[p] * jac[q];
+        }
+      }
+      // A little damping keeps a reference without samples, or a textureless target, solvable.
+      for (Eigen::Index d = 0; d < hessian.rows(); ++d)
+        hessian(d, d) = hessian(d, d) * (1.0 + 1e-6) + 1e-9;
+      const Eigen::VectorXd step = -hessian.ldlt().solve(gradient);
+      if (!step.allFinite())
+        return;
+      const PtzPose level_pose = Scaled(a->pose, t.scale);
+      const Eigen::Vector3d units = PixelUnits(level_pose, t.intrinsics);
+      const double step_px = (step.head<3>().cwiseProduct(units)).cwiseAbs().maxCoeff();
+      const double shrink = step_px > options_.max_step_px ? options_.max_step_px / step_px : 1.0;
+      a->pose.pan_rad += shrink * step[0];
+      a->pose.tilt_rad += shrink * step[1];
+      a->pose.focal_px *= std::exp(shrink * step[2]);
+      for (std::size_t j = 0; j < m; ++j) {
+        a->gain[j] += shrink * step[static_cast<Eigen::Index>(3 + 2 * j)];
+        a->offset[j] += shrink * step[static_cast<Eigen::Index>(4 + 2 * j)];
+      }
+      ++a->iterations;
+      if (shrink * step_px < tolerance_px) {
+        a->converged = true;
+        return;
+      }
+    }
+  }
+
+  Alignment Run(const PtzPose& start) const {
+    Alignment a;
+    a.pose = start;
+    a.gain.assign(references_.size(), 1.0);
+    a.offset.assign(references_.size(), 0.0);
+    for (std::size_t k = target_.size(); k-- > 0;) {
+      SolveLevel(k, k == 0 ? options_.convergence_px : 10.0 * options_.convergence_px, &a);
+      if (!a.converged && k == 0)
+        break;
+    }
+    return a;
+  }
+
+private:
+  const std::vector<Level>& target_;
+  const std::vector<std::vector<Level>>& references_;
+  const std::vector<PtzPose>& reference_poses_;
+  const PhotometricAlignOptions& options_;
+};
+
+std::string Fixed(double value, int digits) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%.*f", digits, value);
+  return buffer;
+}
+
+} // namespace
+
+void PhotometricAlignOptions::Check() const {
+  Require(min_level_width >= 8, "photometric alignment: min_level_width must be at least 8");
+  Require(max_iterations >= 1, "photometric alignment: max_iterations must be at least 1");
+  Require(blur_sigma_px > 0.0, "photometric alignment: blur_sigma_px must be positive");
+  Require(convergence_px > 0.0 && max_step_px > 0.0, "photometric alignment: step sizes must be positive");
+  Require(huber_k > 0.0 && min_noise_level > 0.0, "photometric alignment: huber_k, min_noise_level > 0");
+  Require(max_references >= 1, "photometric alignment: max_references must be at least 1");
+  Require(min_overlap > 0.0 && min_overlap <= 1.0, "photometric alignment: min_overlap must lie in (0, 1]");
+  Require(min_correlation >= -1.0 && min_correlation <= 1.0,
+          "photometric alignment: min_correlation in [-1, 1]");
+  Require(min_isotropy >= 0.0 && min_isotropy <= 1.0, "photometric alignment: min_isotropy in [0, 1]");
+  Require(max_std_px > 0.0 && start_offset_px >= 0.0 && max_start_spread_px > 0.0,
+          "photometric alignment: max_std_px, max_start_spread_px must be positive");
+}
+
+bool WarpToReference(const Eigen::Vector2d& target_pixel, const PtzPose& target, const PtzPose& reference,
+                     const CameraIntrinsics& intrinsics, Eigen::Vector2d* reference_pixel,
+                     Eigen::Matrix<double, 2, 3>* d_target) {
+  return Warp(target, reference, intrinsics)
+      .Apply(target_pixel.x(), target_pixel.y(), reference_pixel, d_target);
+}
+
+bool PixelOfRay(const Eigen::Vector3d& ray_in_mount, const PtzPose& target,
+                const CameraIntrinsics& intrinsics, Eigen::Vector2d* pixel,
+                Eigen::Matrix<double, 2, 3>* d_target) {
+  const Eigen::Matrix3d ry = RotationY(target.pan_rad), rx = RotationX(target.tilt_rad);
+  const Eigen::Vector3d q = rx.transpose() * (ry.transpose() * ray_in_mount);
+  Eigen::Matrix<double, 2, 3> d_q;
+  if (!Project(q, target.focal_px, intrinsics.cx, intrinsics.cy, pixel, &d_q))
+    return false;
+  if (d_target != nullptr) {
+    d_target->col(0) =
+        d_q * (rx.transpose() * (RotationYDerivative(target.pan_rad).transpose() * ray_in_mount));
+    d_target->col(1) =
+        d_q * (RotationXDerivative(target.tilt_rad).transpose() * (ry.transpose() * ray_in_mount));
+    d_target->col(2) = *pixel - Eigen::Vector2d(intrinsics.cx, intrinsics.cy); // x − c scales with f
+  }
+  return true;
+}
+
+PhotometricAlignResult AlignPhotometric(const cv::Mat& target, const PtzPose& prior,
+                                        const std::vector<PhotometricReference>& references,
+                                        const CameraIntrinsics& intrinsics,
+                                        const PhotometricAlignOptions& options) {
+  options.Check();
+  PhotometricAlignResult result;
+  result.pose = prior;
+  if (!intrinsics.distortion.IsZero()) {
+    result.reason = "lens distortion is not modelled by the alignment";
+    return result;
+  }
+  if (references.empty()) {
+    result.reason = "no posed view overlaps its reading";
+    return result;
+  }
+  const std::vector<Level> target_levels = BuildPyramid(target, intrinsics, options);
+  std::vector<std::vector<Level>> reference_levels;
+  std::vector<PtzPose> reference_poses;
+  for (const PhotometricReference& r : references) {
+    reference_levels.push_back(BuildPyramid(r.image, intrinsics, options));
+    reference_levels.back().resize(target_levels.size());
+    reference_poses.push_back(r.pose);
+  }
+  const Aligner aligner(target_levels, reference_levels, reference_poses, options);
+  const Alignment a = aligner.Run(prior);
+  result.pose = a.pose;
+  result.iterations = a.iterations;
+  result.noise_level = a.noise;
+
+  // Overlap, correlation and the target's own information at the finest level.
+  std::vector<char> seen;
+  const std::vector<Sample> samples = aligner.Residuals(0, a, &seen);
+  const Level& t = target_levels[0];
+  const int w = t.image.cols;
+  std::vector<double> synthesised(seen.size(), 0.0), count(seen.size(), 0.0);
+  for (const Sample& s : samples) {
+    const std::size_t p = static_cast<std::size_t>(s.pixel);
+    synthesised[p] += a.gain[static_cast<std::size_t>(s.reference)] * s.reference_value +
+                      a.offset[static_cast<std::size_t>(s.reference)];
+    count[p] += 1.0;
+  }
+  double n = 0, st = 0, ss = 0, stt = 0, sss = 0, sts = 0;
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+  for (std::size_t p = 0; p < seen.size(); ++p) {
+    if (!seen[p])
+      continue;
+    const int x = static_cast<int>(p) % w, y = static_cast<int>(p) / w;
+    const float* px = t.image.ptr<float>(y) + 3 * x;
+    const double tv = px[0], sv = synthesised[p] / count[p];
+    n += 1, st += tv, ss += sv, stt += tv * tv, sss += sv * sv, sts += tv * sv;
+    const Eigen::Vector3d ray =
+        MountFromCam(a.pose.pan_rad, a.pose.tilt_rad) *
+        Eigen::Vector3d((x - intrinsics.cx) / a.pose.focal_px, (y - intrinsics.cy) / a.pose.focal_px, 1.0);
+    Eigen::Vector2d pixel;
+    Eigen::Matrix<double, 2, 3> d_pixel;
+    if (PixelOfRay(ray, a.pose, intrinsics, &pixel, &d_pixel)) {
+      const Eigen::Vector3d j = d_pixel.transpose() * Eigen::Vector2d(px[1], px[2]);
+      information += j * j.transpose();
+    }
+  }
+  result.overlap = n / static_cast<double>((t.image.cols - 2) * (t.image.rows - 2));
+  const double var_t = stt - st * st / std::max(n, 1.0), var_s = sss - ss * ss / std::max(n, 1.0);
+  result.correlation = var_t > 1e-9 && var_s > 1e-9 ? (sts - st * ss / n) / std::sqrt(var_t * var_s) : 0.0;
+  const Eigen::Vector3d units = PixelUnits(a.pose, intrinsics);
+  const Eigen::Matrix3d unit_inverse = units.cwiseInverse().asDiagonal();
+  result.information = unit_inverse * information * unit_inverse;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(result.information);
+  const double lambda_max = eigen.eigenvalues()[2], lambda_min = eigen.eigenvalues()[0];
+  result.isotropy = lambda_max > 0.0 ? std::max(lambda_min, 0.0) / lambda_max : 0.0;
+  const double inf = std::numeric_limits<double>::infinity();
+  if (lambda_min > 1e-12 * std::max(lambda_max, 1e-300)) {
+    const Eigen::Matrix3d covariance = a.noise * a.noise * result.information.inverse();
+    result.std_px = covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+  } else {
+    result.std_px = Eigen::Vector3d::Constant(inf);
+  }
+
+  const double weakest_std = result.std_px.maxCoeff();
+  if (result.overlap < options.min_overlap) {
+    result.reason = "overlaps the posed views on " + Fixed(100.0 * result.overlap, 0) + " % of its pixels";
+  } else if (result.isotropy < options.min_isotropy || weakest_std > options.max_std_px) {
+    result.reason = "no texture to align (information isotropy " + Fixed(result.isotropy, 4) +
+                    ", weakest direction sigma " +
+                    (std::isfinite(weakest_std) ? Fixed(weakest_std, 3) : "inf") + " px)";
+  } else if (!a.converged) {
+    result.reason = "the alignment did not converge";
+  } else if (result.correlation < options.min_correlation) {
+    result.reason = "aligned images correlate at " + Fixed(result.correlation, 2) + " only";
+  }
+  if (!result.reason.empty())
+    return result;
+
+  // Starts a few pixels away in pan and tilt must converge to the same pose.
+  const double offset_rad = options.start_offset_px / prior.focal_px;
+  for (const double sign : {1.0, -1.0}) {
+    PtzPose start = prior;
+    start.pan_rad += sign * offset_rad;
+    start.tilt_rad += sign * offset_rad;
+    const Alignment other = aligner.Run(start);
+    const double spread = other.converged ? Eigen::Vector3d(other.pose.pan_rad - a.pose.pan_rad,
+                                                            other.pose.tilt_rad - a.pose.tilt_rad,
+                                                            std::log(other.pose.focal_px / a.pose.focal_px))
+                                                .cwiseProduct(units)
+                                                .cwiseAbs()
+                                                .maxCoeff()
+                                          : inf;
+    result.start_spread_px = std::max(result.start_spread_px, spread);
+  }
+  if (result.start_spread_px > options.max_start_spread_px) {
+    result.reason =
+        "starts " + Fixed(options.start_offset_px, 1) + " px apart end " +
+        (std::isfinite(result.start_spread_px) ? Fixed(result.start_spread_px, 3) + " px" : "unconverged") +
+        " apart";
+    return result;
+  }
+  result.success = true;
+  return result;
+}
+
+} // namespace ptzmr

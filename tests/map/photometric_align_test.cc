@@ -1,0 +1,182 @@
+// Photometric alignment of low-texture views (photometric_align.h): views of the real panorama's sky
+// over the ridge line, rendered at exact truth poses with seeded sensor noise; the prior off by the
+// readings' noise of `ptzmr synth` (0.5°, 3 %). And what must stay left out: a white wall and a sky
+// that is a pure vertical gradient. The warp's Jacobians against central finite differences.
+#include "ptzmr/geometry/angles.h"
+#include "ptzmr/map/match_refine.h"
+#include "ptzmr/map/photometric_align.h"
+#include "ptzmr/synth/view_render.h"
+#include "testing/testing.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <random>
+
+namespace ptzmr {
+namespace {
+
+const CameraIntrinsics kCamera = CameraIntrinsics::Centered(320, 180);
+constexpr double kFocal = 300.0;
+// The sky-and-ridge row of the 99-view set (/tmp/mp/b100 in the task: 5 SIFT features at this pose).
+constexpr double kSkyTilt = 23.3, kSkyPan = -146.25;
+
+cv::Mat Noisy(const cv::Mat& image, unsigned seed, double sigma = 1.5) {
+  cv::Mat noise(image.size(), CV_32FC3), out;
+  cv::theRNG().state = seed;
+  cv::randn(noise, 0.0, sigma);
+  cv::Mat f;
+  image.convertTo(f, CV_32FC3);
+  f += noise;
+  f.convertTo(out, CV_8UC3);
+  return out;
+}
+
+cv::Mat Render(double pan_deg, double tilt_deg, unsigned seed) {
+  const cv::Mat& panorama = testing::SharedPanorama("pannellum-examplepano.jpg");
+  return Noisy(RenderView(panorama, PtzPose::FromDegrees(pan_deg, tilt_deg, kFocal), kCamera), seed);
+}
+
+// The posed neighbours of the sky view: the row below (60 % overlap as in the data set) and the
+// views beside it on that row.
+std::vector<PhotometricReference> References() {
+  std::vector<PhotometricReference> refs;
+  unsigned seed = 10;
+  for (const auto& [pan, tilt] :
+       {std::pair{kSkyPan, kSkyTilt - 13.2}, std::pair{kSkyPan - 22.5, kSkyTilt - 13.2},
+        std::pair{kSkyPan + 22.5, kSkyTilt - 13.2}}) {
+    refs.push_back({RefinementImage(Render(pan, tilt, ++seed)), PtzPose::FromDegrees(pan, tilt, kFocal)});
+  }
+  return refs;
+}
+
+TEST(PhotometricAlign, WarpJacobianMatchesFiniteDifferences) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> angle(-0.6, 0.6), px(0.0, 320.0), py(0.0, 180.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    const PtzPose target{angle(rng), 0.5 * angle(rng), 250.0 + 100.0 * std::abs(angle(rng))};
+    const PtzPose reference{target.pan_rad + 0.2 * angle(rng), target.tilt_rad + 0.2 * angle(rng), 320.0};
+    const Eigen::Vector2d pixel(px(rng), py(rng));
+    Eigen::Vector2d u;
+    Eigen::Matrix<double, 2, 3> jacobian;
+    ASSERT_TRUE(WarpToReference(pixel, target, reference, kCamera, &u, &jacobian));
+    // The ray seen by that pixel, for PixelOfRay.
+    const Eigen::Vector3d ray = PixelToRayInMount(pixel, target, kCamera);
+    Eigen::Vector2d x;
+    Eigen::Matrix<double, 2, 3> ray_jacobian;
+    ASSERT_TRUE(PixelOfRay(ray, target, kCamera, &x, &ray_jacobian));
+    EXPECT_NEAR((x - pixel).norm(), 0.0, 1e-9);
+    const double h = 1e-6;
+    for (int p = 0; p < 3; ++p) {
+      PtzPose plus = target, minus = target;
+      if (p == 0)
+        plus.pan_rad += h, minus.pan_rad -= h;
+      else if (p == 1)
+        plus.tilt_rad += h, minus.tilt_rad -= h;
+      else
+        plus.focal_px *= std::exp(h), minus.focal_px *= std::exp(-h);
+      Eigen::Vector2d up, um, xp, xm;
+      ASSERT_TRUE(WarpToReference(pixel, plus, reference, kCamera, &up, nullptr));
+      ASSERT_TRUE(WarpToReference(pixel, minus, reference, kCamera, &um, nullptr));
+      ASSERT_TRUE(PixelOfRay(ray, plus, kCamera, &xp, nullptr));
+      ASSERT_TRUE(PixelOfRay(ray, minus, kCamera, &xm, nullptr));
+      const Eigen::Vector2d numeric = (up - um) / (2 * h), numeric_ray = (xp - xm) / (2 * h);
+      EXPECT_LT((jacobian.col(p) - numeric).norm(), 1e-5 * (1.0 + numeric.norm())) << "param " << p;
+      EXPECT_LT((ray_jacobian.col(p) - numeric_ray).norm(), 1e-5 * (1.0 + numeric_ray.norm()))
+          << "param " << p;
+    }
+  }
+}
+
+// The sky view (a ridge along its bottom edge, few SIFT features) from a prior off by the readings'
+// noise: pan and tilt within 0.01° (0.05 px at f = 300), focal within 0.1 %.
+TEST(PhotometricAlign, SkyOverRidgeIsPosedFromANoisyPrior) {
+  const std::vector<PhotometricReference> refs = References();
+  const cv::Mat target = RefinementImage(Render(kSkyPan, kSkyTilt, 1));
+  const PtzPose truth = PtzPose::FromDegrees(kSkyPan, kSkyTilt, kFocal);
+  for (const auto& [dpan, dtilt, dfocal] :
+       {std::tuple{0.5, -0.4, 0.03}, std::tuple{-0.6, 0.5, -0.03}, std::tuple{0.3, 0.6, 0.02}}) {
+    const PtzPose prior = PtzPose::FromDegrees(kSkyPan + dpan, kSkyTilt + dtilt, kFocal * (1.0 + dfocal));
+    const PhotometricAlignResult r =
+        AlignPhotometric(target, prior, refs, kCamera, PhotometricAlignOptions{});
+    ASSERT_TRUE(r.success) << r.reason;
+    EXPECT_NEAR(WrapDeg(r.pose.pan_deg() - truth.pan_deg()), 0.0, 0.01);
+    EXPECT_NEAR(r.pose.tilt_deg() - truth.tilt_deg(), 0.0, 0.01);
+    EXPECT_NEAR(r.pose.focal_px / truth.focal_px - 1.0, 0.0, 1e-3);
+    EXPECT_GT(r.correlation, 0.9);
+  }
+}
+
+TEST(PhotometricAlign, WhiteWallIsLeftOut) {
+  const cv::Mat wall(180, 320, CV_8UC3, cv::Scalar(240, 240, 240));
+  const PtzPose prior = PtzPose::FromDegrees(kSkyPan, kSkyTilt, kFocal);
+  const PhotometricAlignResult r = AlignPhotometric(wall, prior, References(), kCamera, {});
+  EXPECT_FALSE(r.success);
+  EXPECT_NE(r.reason.find("no texture to align"), std::string::npos) << r.reason;
+}
+
+// A clear sky that only darkens upward fixes tilt (and focal) but not pan: left out.
+TEST(PhotometricAlign, GradientSkyIsLeftOut) {
+  cv::Mat sky(180, 320, CV_8UC3);
+  for (int y = 0; y < sky.rows; ++y)
+    sky.row(y).setTo(cv::Scalar(200 - 0.3 * y, 150 - 0.2 * y, 120 - 0.1 * y));
+  sky = Noisy(sky, 3);
+  const PtzPose prior = PtzPose::FromDegrees(kSkyPan, kSkyTilt, kFocal);
+  const PhotometricAlignResult r = AlignPhotometric(sky, prior, References(), kCamera, {});
+  EXPECT_FALSE(r.success);
+  EXPECT_FALSE(r.reason.empty());
+}
+
+TEST(PhotometricAlign, NoReferenceIsLeftOutWithAReason) {
+  const PhotometricAlignResult r =
+      AlignPhotometric(RefinementImage(Render(kSkyPan, kSkyTilt, 1)),
+                       PtzPose::FromDegrees(kSkyPan, kSkyTilt, kFocal), {}, kCamera, {});
+  EXPECT_FALSE(r.success);
+  EXPECT_NE(r.reason.find("no posed view"), std::string::npos) << r.reason;
+}
+
+// The map builder's hook: a left-out view with readings becomes kept at the aligned pose and leaves
+// the dropped list; a wall keeps its reason with the alignment's appended.
+TEST(PhotometricAlign, LeftOutViewsArePosedInTheReport) {
+  std::vector<ViewFeatures> views;
+  ViewPosesReport poses;
+  int index = 0;
+  for (const PhotometricReference& r : References()) {
+    views.push_back(
+        {"ref" + std::to_string(index++), {}, r.pose.pan_deg(), r.pose.tilt_deg(), kFocal, r.image});
+    poses.poses.push_back(r.pose);
+    poses.kept.push_back(true);
+  }
+  views.push_back({"sky",
+                   {},
+                   kSkyPan + 0.4,
+                   kSkyTilt - 0.3,
+                   kFocal * 1.02,
+                   RefinementImage(Render(kSkyPan, kSkyTilt, 1))});
+  views.push_back({"wall",
+                   {},
+                   kSkyPan,
+                   kSkyTilt,
+                   kFocal,
+                   RefinementImage(cv::Mat(180, 320, CV_8UC3, cv::Scalar(240, 240, 240)))});
+  for (const int v : {3, 4}) {
+    poses.poses.push_back({});
+    poses.kept.push_back(false);
+    poses.dropped.push_back({v, views[static_cast<std::size_t>(v)].name, "featureless (0 SIFT features)"});
+  }
+  const PhotometricPosingReport report = PoseLeftOutViews(views, kCamera, {}, &poses);
+  EXPECT_EQ(report.attempted, 2);
+  ASSERT_EQ(report.posed, 1);
+  EXPECT_EQ(report.posed_views[0], "sky");
+  EXPECT_TRUE(poses.kept[3]);
+  EXPECT_NEAR(WrapDeg(poses.poses[3].pan_deg() - kSkyPan), 0.0, 0.01);
+  EXPECT_NEAR(poses.poses[3].tilt_deg() - kSkyTilt, 0.0, 0.01);
+  ASSERT_EQ(poses.dropped.size(), 1u);
+  EXPECT_EQ(poses.dropped[0].name, "wall");
+  EXPECT_EQ(poses.dropped[0].reason.rfind(
+                "featureless (0 SIFT features); not posed photometrically: no texture", 0),
+            0u)
+      << poses.dropped[0].reason;
+}
+
+} // namespace
+} // namespace ptzmr
