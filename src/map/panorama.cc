@@ -6,16 +6,30 @@
 #include "panorama_internal.h"
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/util/error.h"
+#include "ptzmr/util/parallel.h"
 #include "ptzmr/util/progress.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <thread>
 
 namespace ptzmr {
 namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Seconds since `since`, and `since` moved to now.
+double Lap(Clock::time_point* since) {
+  const Clock::time_point now = Clock::now();
+  const double s = std::chrono::duration<double>(now - *since).count();
+  *since = now;
+  return s;
+}
 
 cv::Mat ToBgr(const cv::Mat& image) {
   if (image.type() == CV_8UC3)
@@ -36,6 +50,7 @@ void PanoramaOptions::Check() const {
   Require(std::isfinite(blend_strength) && blend_strength >= 0.0 && blend_strength <= 100.0,
           "panorama: blend_strength must be in [0, 100]");
   Require(std::isfinite(seam_megapix) && seam_megapix > 0.0, "panorama: seam_megapix must be > 0");
+  Require(num_threads >= 0, "panorama: num_threads must be ≥ 0 (0 = all cores)");
   Require(interpolation == cv::INTER_NEAREST || interpolation == cv::INTER_LINEAR ||
               interpolation == cv::INTER_CUBIC || interpolation == cv::INTER_LANCZOS4,
           "panorama: interpolation must be nearest, linear, cubic or Lanczos");
@@ -85,79 +100,84 @@ PanoramaReport ComposePanorama(const std::vector<cv::Mat>& images, const std::ve
   pano_w = std::max(pano_w, 4);
   const int pano_h = pano_w / 2;
   report.px_per_rad = pano_w / (2.0 * kPi);
-  Progress progress("panorama", static_cast<std::size_t>(3 * n + 2), options.quiet);
 
   using namespace panorama_detail;
+  const Clock::time_point start = Clock::now();
+  Clock::time_point lap = start;
+  PanoramaTimings& t = report.timings;
   const CanvasLayout layout = LayOutCanvas(poses, intr, pano_w, options.blend_strength);
   const Canvas& canvas = layout.canvas;
   const std::vector<Piece>& pieces = layout.pieces;
-  progress.Advance();
+  Progress progress("panorama", 2 * pieces.size() + 2, options.quiet);
+  t.layout_s = Lap(&lap);
 
   // Low resolution: warps for gains and seams.
   const double scale =
       std::min(1.0, std::sqrt(options.seam_megapix * 1e6 / (static_cast<double>(intr.width) * intr.height)));
   std::vector<cv::Rect> low_rects(pieces.size());
   std::vector<cv::Mat> low_images(pieces.size()), low_masks(pieces.size()), low_doubtful(pieces.size());
-  for (std::size_t p = 0; p < pieces.size(); ++p) {
+  ParallelFor(pieces.size(), options.num_threads, [&](std::size_t p) {
     low_rects[p] = ScaledRect(pieces[p].roi, scale);
-    const int v = pieces[p].view;
-    WarpToCanvas(bgr[static_cast<std::size_t>(v)], poses[static_cast<std::size_t>(v)], intr, canvas,
-                 low_rects[p], scale, cv::INTER_LINEAR, &low_images[p], &low_masks[p]);
-    if (!doubtful.empty() && !doubtful[static_cast<std::size_t>(v)].empty()) {
+    const std::size_t v = static_cast<std::size_t>(pieces[p].view);
+    WarpToCanvas(bgr[v], poses[v], intr, canvas, low_rects[p], scale, cv::INTER_LINEAR, &low_images[p],
+                 &low_masks[p]);
+    if (!doubtful.empty() && !doubtful[v].empty()) {
       // Linear: a low-resolution pixel touching a doubtful one is doubtful.
       cv::Mat unused;
-      WarpToCanvas(doubtful[static_cast<std::size_t>(v)], poses[static_cast<std::size_t>(v)], intr, canvas,
-                   low_rects[p], scale, cv::INTER_LINEAR, &low_doubtful[p], &unused);
+      WarpToCanvas(doubtful[v], poses[v], intr, canvas, low_rects[p], scale, cv::INTER_LINEAR,
+                   &low_doubtful[p], &unused);
       low_doubtful[p] = low_doubtful[p] > 0;
     }
-    progress.Advance();
-  }
+  });
+  progress.Advance(pieces.size());
+  t.low_warp_s = Lap(&lap);
   // Gains from the overlaps of pieces of different views.
   report.gains.assign(images.size(), 1.0);
   if (options.gain_compensation && n > 1)
     report.gains = OverlapGains(pieces, low_rects, low_images, low_masks, n);
+  t.gains_s = Lap(&lap);
   // Seams on the gain-compensated low-resolution warps.
-  const std::vector<cv::Mat> seam_masks =
-      FindSeams(pieces, low_rects, low_images, low_masks, low_doubtful, report.gains, options.seams);
+  const std::vector<cv::Mat> seam_masks = FindSeams(pieces, low_rects, low_images, low_masks, low_doubtful,
+                                                    report.gains, options.seams, options.num_threads);
   progress.Advance();
+  t.seams_s = Lap(&lap);
 
-  // Full resolution: warp, gain, seam mask, blend, one view at a time.
+  // Full resolution: warp, gain, seam mask and fill of the pieces of a batch in parallel, then fed to
+  // the blender in piece order (its float sums, and so the result, do not depend on the threads);
+  // batches bound the memory to a few warped pieces.
   cv::Ptr<cv::detail::Blender> blender = MakeBlender(canvas, options);
   std::vector<bool> used(images.size(), false);
-  for (std::size_t p = 0; p < pieces.size(); ++p) {
-    const int v = pieces[p].view;
-    cv::Mat warped, mask;
-    WarpToCanvas(bgr[static_cast<std::size_t>(v)], poses[static_cast<std::size_t>(v)], intr, canvas,
-                 pieces[p].roi, 1.0, options.interpolation, &warped, &mask);
-    if (report.gains[static_cast<std::size_t>(v)] != 1.0)
-      warped.convertTo(warped, CV_8UC3, report.gains[static_cast<std::size_t>(v)]);
-    // The low-resolution seam mask, dilated by a low-resolution pixel (so no seen pixel is lost to
-    // the coarser grid) and looked up per full-resolution pixel.
-    cv::Mat dilated;
-    cv::dilate(seam_masks[p], dilated, cv::Mat());
-    const cv::Rect& r = pieces[p].roi;
-    const cv::Rect& lr = low_rects[p];
-    for (int y = 0; y < r.height; ++y) {
-      const int ly =
-          std::clamp(static_cast<int>(std::floor((r.y + y + 0.5) * scale)) - lr.y, 0, lr.height - 1);
-      const std::uint8_t* s = dilated.ptr<std::uint8_t>(ly);
-      std::uint8_t* m = mask.ptr<std::uint8_t>(y);
-      for (int x = 0; x < r.width; ++x) {
-        const int lx =
-            std::clamp(static_cast<int>(std::floor((r.x + x + 0.5) * scale)) - lr.x, 0, lr.width - 1);
-        if (s[lx] == 0)
-          m[x] = 0;
+  const std::size_t threads = options.num_threads > 0 ? static_cast<std::size_t>(options.num_threads)
+                                                      : std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t batch = 2 * threads;
+  for (std::size_t first = 0; first < pieces.size(); first += batch) {
+    const std::size_t count = std::min(batch, pieces.size() - first);
+    std::vector<cv::Mat> warped(count), masks(count);
+    ParallelFor(count, options.num_threads, [&](std::size_t k) {
+      const std::size_t p = first + k;
+      const std::size_t v = static_cast<std::size_t>(pieces[p].view);
+      WarpToCanvas(bgr[v], poses[v], intr, canvas, pieces[p].roi, 1.0, options.interpolation, &warped[k],
+                   &masks[k]);
+      if (report.gains[v] != 1.0)
+        warped[k].convertTo(warped[k], CV_8UC3, report.gains[v]);
+      ApplySeamMask(seam_masks[p], low_rects[p], pieces[p].roi, scale, &masks[k]);
+      if (cv::countNonZero(masks[k]) == 0) {
+        masks[k].release();
+        return;
       }
-    }
-    if (cv::countNonZero(mask) > 0) {
       if (options.blend == PanoramaOptions::Blend::kMultiBand)
-        FillOutsideMask(mask, &warped);
-      used[static_cast<std::size_t>(v)] = true;
-      cv::Mat warped_s;
-      warped.convertTo(warped_s, CV_16SC3);
-      blender->feed(warped_s, mask, r.tl());
+        FillOutsideMask(masks[k], &warped[k]);
+      warped[k].convertTo(warped[k], CV_16SC3);
+    });
+    t.pieces_s += Lap(&lap);
+    for (std::size_t k = 0; k < count; ++k) {
+      if (masks[k].empty())
+        continue;
+      used[static_cast<std::size_t>(pieces[first + k].view)] = true;
+      blender->feed(warped[k], masks[k], pieces[first + k].roi.tl());
     }
-    progress.Advance();
+    t.feed_s += Lap(&lap);
+    progress.Advance(count);
   }
   for (int i = 0; i < n; ++i) {
     if (!used[static_cast<std::size_t>(i)])
@@ -186,6 +206,16 @@ PanoramaReport ComposePanorama(const std::vector<cv::Mat>& images, const std::ve
   report.covered = cv::boundingRect(alpha);
   progress.Advance();
   report.success = report.unused_views.size() < images.size();
+  t.blend_s = Lap(&lap);
+  t.total_s = std::chrono::duration<double>(Clock::now() - start).count();
+  if (options.print_timings) {
+    std::fprintf(
+        stderr,
+        "panorama %dx%d, %zu pieces: %.2f s (layout %.2f, low-res warps %.2f, gains %.2f, seams %.2f, "
+        "pieces %.2f, feed %.2f, blend %.2f)\n",
+        pano_w, pano_h, pieces.size(), t.total_s, t.layout_s, t.low_warp_s, t.gains_s, t.seams_s, t.pieces_s,
+        t.feed_s, t.blend_s);
+  }
   return report;
 }
 

@@ -12,6 +12,7 @@
 
 #include <opencv2/core.hpp>
 #include <opencv2/stitching/detail/blenders.hpp>
+#include <utility>
 #include <vector>
 
 namespace ptzmr::panorama_detail {
@@ -70,7 +71,17 @@ std::vector<double> OverlapGains(const std::vector<Piece>& pieces, const std::ve
 std::vector<cv::Mat> FindSeams(const std::vector<Piece>& pieces, const std::vector<cv::Rect>& rects,
                                const std::vector<cv::Mat>& images, const std::vector<cv::Mat>& masks,
                                const std::vector<cv::Mat>& doubtful, const std::vector<double>& gains,
-                               PanoramaOptions::Seams seams);
+                               PanoramaOptions::Seams seams, int num_threads);
+
+// Clears the pixels of a piece's full-resolution warp mask (canvas rect `rect`) outside its
+// low-resolution seam mask (canvas rect low_rect at `scale`) dilated by one low-resolution pixel, so
+// that no seen pixel is lost to the coarser grid.
+void ApplySeamMask(const cv::Mat& low_seam, const cv::Rect& low_rect, const cv::Rect& rect, double scale,
+                   cv::Mat* mask);
+
+// The pairs (i < j) of overlapping rects in rounds: no piece twice in a round, and each piece's pairs
+// in the lexicographic order of OpenCV's PairwiseSeamFinder.
+std::vector<std::vector<std::pair<int, int>>> SeamRounds(const std::vector<cv::Rect>& rects);
 
 // Replaces the pixels of `image` (CV_8UC3) outside `mask` by a smooth continuation of those inside.
 void FillOutsideMask(const cv::Mat& mask, cv::Mat* image);

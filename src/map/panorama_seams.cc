@@ -4,9 +4,14 @@
 // OpenCV's seam finders cut the domains: cv::detail::GraphCutSeamFinder on colour and gradient
 // (Kwatra et al. 2003, as stitching_detailed's "gc_colorgrad") or cv::detail::VoronoiSeamFinder.
 #include "panorama_internal.h"
+#include "ptzmr/util/parallel.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/stitching/detail/seam_finders.hpp>
+#include <utility>
 
 namespace ptzmr::panorama_detail {
 namespace {
@@ -46,35 +51,102 @@ std::vector<cv::Mat> SeamDomains(const std::vector<Piece>& pieces, const std::ve
   return domains;
 }
 
+// Whether masks a and b (CV_8U, at canvas rects ra and rb) are both set at some pixel.
+bool MasksMeet(const cv::UMat& a, const cv::Rect& ra, const cv::UMat& b, const cv::Rect& rb) {
+  const cv::Rect roi = ra & rb;
+  const cv::Mat ma = a.getMat(cv::ACCESS_READ), mb = b.getMat(cv::ACCESS_READ);
+  for (int y = roi.y; y < roi.y + roi.height; ++y) {
+    const std::uint8_t* pa = ma.ptr<std::uint8_t>(y - ra.y) + (roi.x - ra.x);
+    const std::uint8_t* pb = mb.ptr<std::uint8_t>(y - rb.y) + (roi.x - rb.x);
+    for (int x = 0; x < roi.width; ++x) {
+      if (pa[x] != 0 && pb[x] != 0)
+        return true;
+    }
+  }
+  return false;
+}
+
 } // namespace
+
+std::vector<std::vector<std::pair<int, int>>> SeamRounds(const std::vector<cv::Rect>& rects) {
+  std::vector<std::vector<std::pair<int, int>>> rounds;
+  std::vector<int> next_round(rects.size(), 0); // the first round after the last pair of each piece
+  for (std::size_t i = 0; i < rects.size(); ++i) {
+    for (std::size_t j = i + 1; j < rects.size(); ++j) {
+      if ((rects[i] & rects[j]).empty())
+        continue;
+      const int r = std::max(next_round[i], next_round[j]);
+      if (r == static_cast<int>(rounds.size()))
+        rounds.emplace_back();
+      rounds[static_cast<std::size_t>(r)].emplace_back(static_cast<int>(i), static_cast<int>(j));
+      next_round[i] = next_round[j] = r + 1;
+    }
+  }
+  return rounds;
+}
 
 std::vector<cv::Mat> FindSeams(const std::vector<Piece>& pieces, const std::vector<cv::Rect>& rects,
                                const std::vector<cv::Mat>& images, const std::vector<cv::Mat>& masks,
                                const std::vector<cv::Mat>& doubtful, const std::vector<double>& gains,
-                               PanoramaOptions::Seams seams) {
+                               PanoramaOptions::Seams seams, int num_threads) {
   std::vector<cv::UMat> seam_masks(pieces.size());
   const std::vector<cv::Mat> domains = SeamDomains(pieces, rects, masks, doubtful);
   for (std::size_t p = 0; p < pieces.size(); ++p)
     domains[p].copyTo(seam_masks[p]);
   if (seams != PanoramaOptions::Seams::kNone && pieces.size() > 1) {
     std::vector<cv::UMat> sources(pieces.size());
-    std::vector<cv::Point> corners(pieces.size());
-    for (std::size_t p = 0; p < pieces.size(); ++p) {
+    ParallelFor(pieces.size(), num_threads, [&](std::size_t p) {
       images[p].convertTo(sources[p], CV_32F, gains[static_cast<std::size_t>(pieces[p].view)]);
-      corners[p] = rects[p].tl();
-    }
-    if (seams == PanoramaOptions::Seams::kGraphCut) {
-      cv::detail::GraphCutSeamFinder finder(cv::detail::GraphCutSeamFinderBase::COST_COLOR_GRAD);
-      finder.find(sources, corners, seam_masks);
-    } else {
-      cv::detail::VoronoiSeamFinder finder;
-      finder.find(sources, corners, seam_masks);
+    });
+    // OpenCV's pairwise finders cut the pairs of overlapping pieces one after the other (i < j in
+    // lexicographic order), each cut reading and narrowing the two masks of its pair only. A round
+    // holds pairs of distinct pieces, and each piece's pairs come in their original order, so the
+    // rounds, each cut in parallel, give exactly the masks of the sequential loop.
+    for (const std::vector<std::pair<int, int>>& round : SeamRounds(rects)) {
+      ParallelFor(round.size(), num_threads, [&](std::size_t k) {
+        const std::size_t i = static_cast<std::size_t>(round[k].first);
+        const std::size_t j = static_cast<std::size_t>(round[k].second);
+        const std::vector<cv::UMat> pair_sources = {sources[i], sources[j]};
+        const std::vector<cv::Point> pair_corners = {rects[i].tl(), rects[j].tl()};
+        // A cut only narrows the masks where both are set: without such pixels it changes nothing.
+        if (!MasksMeet(seam_masks[i], rects[i], seam_masks[j], rects[j]))
+          return;
+        std::vector<cv::UMat> pair_masks = {seam_masks[i], seam_masks[j]}; // shares their data
+        if (seams == PanoramaOptions::Seams::kGraphCut) {
+          cv::detail::GraphCutSeamFinder finder(cv::detail::GraphCutSeamFinderBase::COST_COLOR_GRAD);
+          finder.find(pair_sources, pair_corners, pair_masks);
+        } else {
+          cv::detail::VoronoiSeamFinder finder;
+          finder.find(pair_sources, pair_corners, pair_masks);
+        }
+      });
     }
   }
   std::vector<cv::Mat> out(pieces.size());
   for (std::size_t p = 0; p < pieces.size(); ++p)
     seam_masks[p].copyTo(out[p]);
   return out;
+}
+
+void ApplySeamMask(const cv::Mat& low_seam, const cv::Rect& low_rect, const cv::Rect& rect, double scale,
+                   cv::Mat* mask) {
+  cv::Mat dilated;
+  cv::dilate(low_seam, dilated, cv::Mat());
+  std::vector<int> low_x(static_cast<std::size_t>(rect.width));
+  for (int x = 0; x < rect.width; ++x) {
+    low_x[static_cast<std::size_t>(x)] = std::clamp(
+        static_cast<int>(std::floor((rect.x + x + 0.5) * scale)) - low_rect.x, 0, low_rect.width - 1);
+  }
+  for (int y = 0; y < rect.height; ++y) {
+    const int ly = std::clamp(static_cast<int>(std::floor((rect.y + y + 0.5) * scale)) - low_rect.y, 0,
+                              low_rect.height - 1);
+    const std::uint8_t* s = dilated.ptr<std::uint8_t>(ly);
+    std::uint8_t* m = mask->ptr<std::uint8_t>(y);
+    for (int x = 0; x < rect.width; ++x) {
+      if (s[low_x[static_cast<std::size_t>(x)]] == 0)
+        m[x] = 0;
+    }
+  }
 }
 
 } // namespace ptzmr::panorama_detail

@@ -285,6 +285,40 @@ TEST(ComposePanorama, SeamsLeaveDoubtfulPixelsToAViewThatSawThemClean) {
   EXPECT_LT(with, floor + 2.0);
 }
 
+// The warps and pairwise seam cuts run in parallel (pairs of distinct pieces at once, each piece's
+// pairs in OpenCV's order): the panorama must be the same, bit for bit, on one thread or several.
+TEST(ComposePanorama, IsTheSameOnOneThreadAndOnSeveral) {
+  const CameraIntrinsics intrinsics = CameraIntrinsics::Centered(320, 180);
+  std::vector<PtzPose> poses;
+  for (int k = 0; k < 8; ++k)
+    poses.push_back(PtzPose::FromDegrees(-60.0 + 17.0 * k, k % 2 == 0 ? -5.0 : 8.0, 250.0 + 5.0 * k));
+  std::vector<cv::Mat> views, doubtful;
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    views.push_back(RenderView(Source(), poses[k], intrinsics));
+    views.back().convertTo(views.back(), CV_8UC3, 0.9 + 0.03 * static_cast<double>(k));
+    doubtful.push_back(cv::Mat::zeros(180, 320, CV_8U));
+    doubtful.back()(cv::Rect(40 + 20 * static_cast<int>(k), 60, 50, 40)).setTo(255);
+  }
+  PanoramaOptions one, three;
+  one.num_threads = 1;
+  three.num_threads = 3;
+  const PanoramaReport a = ComposePanorama(views, poses, intrinsics, one, doubtful);
+  const PanoramaReport b = ComposePanorama(views, poses, intrinsics, three, doubtful);
+  ASSERT_TRUE(a.success);
+  ASSERT_EQ(a.panorama.size(), b.panorama.size());
+  EXPECT_EQ(cv::norm(a.panorama, b.panorama, cv::NORM_INF), 0.0);
+  EXPECT_EQ(a.gains, b.gains);
+  EXPECT_GT(cv::countNonZero(Alpha(a.panorama)), 100000);
+  // The sub-stage timings add up to at most the total.
+  const PanoramaTimings& t = b.timings;
+  EXPECT_GT(t.total_s, 0.0);
+  EXPECT_LE(t.layout_s + t.low_warp_s + t.gains_s + t.seams_s + t.pieces_s + t.feed_s + t.blend_s,
+            t.total_s + 1e-6);
+  PanoramaOptions bad;
+  bad.num_threads = -1;
+  EXPECT_THROW(ComposePanorama(views, poses, intrinsics, bad), Error);
+}
+
 } // namespace
 } // namespace ptzmr
 

@@ -16,7 +16,10 @@
 //     frames could not agree on) are left to another view that saw them with confidence.
 //  5. Blend: multi-band (cv::detail::MultiBandBlender, Burt & Adelson 1983), or feather.
 // The work is done on the covered part of the panorama only (a canvas starting in the largest pan
-// gap); the result is the full sphere, alpha 0 where no view saw.
+// gap), each view on its own bounding box (its pieces); the result is the full sphere, alpha 0 where no
+// view saw. Warps run in parallel over pieces, and the pairwise seam cuts in rounds of pairs of
+// distinct pieces, each piece's pairs in OpenCV's order, so the result does not depend on the threads
+// and is that of OpenCV's sequential loop.
 #pragma once
 
 #include "ptzmr/geometry/camera.h"
@@ -44,10 +47,26 @@ struct PanoramaOptions {
   double seam_megapix = 0.1;
   // Interpolation of the warp (cv::INTER_LINEAR, cv::INTER_CUBIC, cv::INTER_LANCZOS4).
   int interpolation = 2; // cv::INTER_CUBIC
+  // Threads for the warps and seams (0 = hardware concurrency); the result does not depend on it.
+  int num_threads = 0;
   // No progress bar (library and test use).
   bool quiet = true;
+  // Print the seconds of each sub-stage (PanoramaTimings) on standard error when done (profiling).
+  bool print_timings = false;
 
   void Check() const; // throws Error
+};
+
+// Wall-clock seconds of the sub-stages of ComposePanorama.
+struct PanoramaTimings {
+  double layout_s = 0.0;   // footprints, canvas, pieces
+  double low_warp_s = 0.0; // low-resolution warps of images and doubtful masks
+  double gains_s = 0.0;    // exposure compensation
+  double seams_s = 0.0;    // seam domains and seam search
+  double pieces_s = 0.0;   // full-resolution warps, gains, seam masks, fills outside the seams
+  double feed_s = 0.0;     // blender feed
+  double blend_s = 0.0;    // final blend and copy into the sphere
+  double total_s = 0.0;
 };
 
 struct PanoramaReport {
@@ -62,6 +81,7 @@ struct PanoramaReport {
   std::vector<double> gains;
   // Views that landed on no panorama pixel (behind the canvas: should not happen for valid poses).
   std::vector<int> unused_views;
+  PanoramaTimings timings;
 };
 
 // images[i] (CV_8UC1, CV_8UC3 or CV_8UC4; alpha ignored) was seen at poses[i] with the common
