@@ -109,7 +109,8 @@ std::string RtspServer::url() const {
 
 bool RtspServer::Fail(const std::string& why) {
   Kill();
-  error_ = "RTSP server: " + why + "; its stderr: " + Tail(dir_ / "stderr.txt");
+  const std::string stderr_text = Tail(dir_ / "stderr.txt");
+  error_ = "RTSP server: " + why + (stderr_text.empty() ? "" : "; its stderr: " + stderr_text);
   return false;
 }
 
@@ -127,8 +128,10 @@ bool RtspServer::Start(const fs::path& media, int port) {
       std::vector<std::string>{"/usr/bin/python3", script_.string(), std::to_string(port), options_.mount,
                                std::to_string(std::lround(1000.0 * options_.lifetime_s)), launch},
       fs::path{}, dir_ / "stderr.txt");
-  const std::string line = process_->FirstLine(options_.start_timeout_s);
+  const std::string line = process_->FirstLine(std::chrono::duration<double>(end - Clock::now()).count());
   const int bound = line.empty() ? 0 : std::atoi(line.c_str());
+  if (line == "-1") // attach() failed
+    return Fail("could not listen on 127.0.0.1:" + std::to_string(port) + " (in use?)");
   if (bound <= 0)
     return Fail("did not start (python3-gi, gir1.2-gst-rtsp-server-1.0), printed '" + line + "'");
   if (port != 0 && bound != port)
@@ -136,7 +139,8 @@ bool RtspServer::Start(const fs::path& media, int port) {
   const std::string bound_url = "rtsp://127.0.0.1:" + std::to_string(bound) + options_.mount;
   while (!AnswersOptions(bound, bound_url, end)) {
     if (Clock::now() >= end)
-      return Fail("no answer at " + bound_url + " within " + std::to_string(options_.start_timeout_s) + " s");
+      return Fail("no answer at " + bound_url + " within " +
+                  std::to_string(std::lround(options_.start_timeout_s)) + " s");
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   port_ = bound;
