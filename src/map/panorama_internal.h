@@ -79,9 +79,11 @@ std::vector<cv::Mat> FindSeams(const std::vector<Piece>& pieces, const std::vect
 void ApplySeamMask(const cv::Mat& low_seam, const cv::Rect& low_rect, const cv::Rect& rect, double scale,
                    cv::Mat* mask);
 
-// The pairs (i < j) of overlapping rects in rounds: no piece twice in a round, and each piece's pairs
-// in the lexicographic order of OpenCV's PairwiseSeamFinder.
-std::vector<std::vector<std::pair<int, int>>> SeamRounds(const std::vector<cv::Rect>& rects);
+// Pairs of pieces (in OpenCV's PairwiseSeamFinder order, i < j lexicographic) in rounds: no piece twice
+// in a round, each piece's pairs in their order, so cutting the rounds one after the other, the pairs of a
+// round in parallel, gives the masks of the sequential loop.
+std::vector<std::vector<std::pair<int, int>>> SeamRounds(const std::vector<std::pair<int, int>>& pairs,
+                                                         std::size_t num_pieces);
 
 // Replaces the pixels of `image` (CV_8UC3) outside `mask` by a smooth continuation of those inside.
 void FillOutsideMask(const cv::Mat& mask, cv::Mat* image);

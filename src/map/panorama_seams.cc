@@ -68,19 +68,17 @@ bool MasksMeet(const cv::UMat& a, const cv::Rect& ra, const cv::UMat& b, const c
 
 } // namespace
 
-std::vector<std::vector<std::pair<int, int>>> SeamRounds(const std::vector<cv::Rect>& rects) {
+std::vector<std::vector<std::pair<int, int>>> SeamRounds(const std::vector<std::pair<int, int>>& pairs,
+                                                         std::size_t num_pieces) {
   std::vector<std::vector<std::pair<int, int>>> rounds;
-  std::vector<int> next_round(rects.size(), 0); // the first round after the last pair of each piece
-  for (std::size_t i = 0; i < rects.size(); ++i) {
-    for (std::size_t j = i + 1; j < rects.size(); ++j) {
-      if ((rects[i] & rects[j]).empty())
-        continue;
-      const int r = std::max(next_round[i], next_round[j]);
-      if (r == static_cast<int>(rounds.size()))
-        rounds.emplace_back();
-      rounds[static_cast<std::size_t>(r)].emplace_back(static_cast<int>(i), static_cast<int>(j));
-      next_round[i] = next_round[j] = r + 1;
-    }
+  std::vector<std::size_t> next_round(num_pieces, 0); // the first round after the last pair of a piece
+  for (const auto& [i, j] : pairs) {
+    const std::size_t a = static_cast<std::size_t>(i), b = static_cast<std::size_t>(j);
+    const std::size_t r = std::max(next_round[a], next_round[b]);
+    if (r == rounds.size())
+      rounds.emplace_back();
+    rounds[r].emplace_back(i, j);
+    next_round[a] = next_round[b] = r + 1;
   }
   return rounds;
 }
@@ -99,16 +97,24 @@ std::vector<cv::Mat> FindSeams(const std::vector<Piece>& pieces, const std::vect
       images[p].convertTo(sources[p], CV_32F, gains[static_cast<std::size_t>(pieces[p].view)]);
     });
     // OpenCV's pairwise finders cut the pairs of overlapping pieces one after the other (i < j in
-    // lexicographic order), each cut reading and narrowing the two masks of its pair only. A round
-    // holds pairs of distinct pieces, and each piece's pairs come in their original order, so the
-    // rounds, each cut in parallel, give exactly the masks of the sequential loop.
-    for (const std::vector<std::pair<int, int>>& round : SeamRounds(rects)) {
+    // lexicographic order), each cut reading the two masks of its pair and clearing one of them where
+    // both are set. So a pair whose masks do not meet changes nothing (and masks only shrink: it never
+    // will), and rounds of pairs of distinct pieces, each piece's pairs in their order, each round cut
+    // in parallel, give exactly the masks of the sequential loop.
+    std::vector<std::pair<int, int>> pairs;
+    for (std::size_t i = 0; i < pieces.size(); ++i) {
+      for (std::size_t j = i + 1; j < pieces.size(); ++j) {
+        if (!(rects[i] & rects[j]).empty() && MasksMeet(seam_masks[i], rects[i], seam_masks[j], rects[j]))
+          pairs.emplace_back(static_cast<int>(i), static_cast<int>(j));
+      }
+    }
+    for (const std::vector<std::pair<int, int>>& round : SeamRounds(pairs, pieces.size())) {
       ParallelFor(round.size(), num_threads, [&](std::size_t k) {
         const std::size_t i = static_cast<std::size_t>(round[k].first);
         const std::size_t j = static_cast<std::size_t>(round[k].second);
         const std::vector<cv::UMat> pair_sources = {sources[i], sources[j]};
         const std::vector<cv::Point> pair_corners = {rects[i].tl(), rects[j].tl()};
-        // A cut only narrows the masks where both are set: without such pixels it changes nothing.
+        // A cut only narrows the masks where both are set; earlier cuts may have left none.
         if (!MasksMeet(seam_masks[i], rects[i], seam_masks[j], rects[j]))
           return;
         std::vector<cv::UMat> pair_masks = {seam_masks[i], seam_masks[j]}; // shares their data
