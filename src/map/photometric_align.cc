@@ -126,6 +126,39 @@ std::vector<Level> BuildPyramid(const cv::Mat& image, const CameraIntrinsics& in
   return levels;
 }
 
+double Median(std::vector<double>& v) {
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// Variance of one gradient component that the target's sensor noise alone gives after the
+// finest level's blur and the central differences: σ_n² · ‖k‖², with σ_n from the robust form of
+// Immerkær's estimator (1996: the mask [1 −2 1; −2 4 −2; 1 −2 1] cancels smooth image content; its
+// response to white noise has σ = 6 σ_n; the median keeps edges out) and ‖k‖² of the filter chain
+// measured on an impulse. Noise gradients look like texture to the information matrix; this is what
+// it subtracts.
+double GradientNoiseVariance(const cv::Mat& grey, double blur_sigma_px, double* noise_level) {
+  const cv::Mat mask = (cv::Mat_<float>(3, 3) << 1, -2, 1, -2, 4, -2, 1, -2, 1);
+  cv::Mat response;
+  cv::filter2D(grey, response, CV_32F, mask);
+  std::vector<double> magnitudes;
+  magnitudes.reserve(static_cast<std::size_t>(grey.total()));
+  for (int y = 1; y + 1 < response.rows; ++y)
+    for (int x = 1; x + 1 < response.cols; ++x)
+      magnitudes.push_back(std::abs(double(response.at<float>(y, x))));
+  const double sigma = magnitudes.empty() ? 0.0 : 1.4826 * Median(magnitudes) / 6.0;
+  *noise_level = sigma;
+  const int half = static_cast<int>(std::ceil(4.0 * blur_sigma_px)) + 2;
+  cv::Mat impulse = cv::Mat::zeros(2 * half + 1, 2 * half + 1, CV_32F), blurred;
+  impulse.at<float>(half, half) = 1.0f;
+  cv::GaussianBlur(impulse, blurred, cv::Size(), blur_sigma_px);
+  const cv::Mat kernel = (cv::Mat_<float>(1, 3) << -0.5f, 0.0f, 0.5f);
+  cv::Mat gradient;
+  cv::filter2D(blurred, gradient, CV_32F, kernel);
+  return sigma * sigma * cv::norm(gradient, cv::NORM_L2SQR);
+}
+
 bool Bilinear3(const cv::Mat& image, double x, double y, Eigen::Vector3d* value) {
   const double fx = std::floor(x), fy = std::floor(y);
   const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
@@ -149,12 +182,6 @@ PtzPose Scaled(const PtzPose& pose, double scale) {
 // Pixel units of the three parameters (pan, tilt: focal; ln f: half the image width).
 Eigen::Vector3d PixelUnits(const PtzPose& pose, const CameraIntrinsics& intrinsics) {
   return {pose.focal_px, pose.focal_px, 0.5 * intrinsics.width};
-}
-
-double Median(std::vector<double>& v) {
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
 }
 
 // The residuals of one level at one pose: per (target pixel, reference) the residual and Jacobian.
@@ -385,7 +412,7 @@ PhotometricAlignResult AlignPhotometric(const cv::Mat& target, const PtzPose& pr
     count[p] += 1.0;
   }
   double n = 0, st = 0, ss = 0, stt = 0, sss = 0, sts = 0;
-  Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero(), noise_information = Eigen::Matrix3d::Zero();
   for (std::size_t p = 0; p < seen.size(); ++p) {
     if (!seen[p])
       continue;
@@ -401,6 +428,7 @@ PhotometricAlignResult AlignPhotometric(const cv::Mat& target, const PtzPose& pr
     if (PixelOfRay(ray, a.pose, intrinsics, &pixel, &d_pixel)) {
       const Eigen::Vector3d j = d_pixel.transpose() * Eigen::Vector2d(px[1], px[2]);
       information += j * j.transpose();
+      noise_information += d_pixel.transpose() * d_pixel;
     }
   }
   result.overlap = n / static_cast<double>((t.image.cols - 2) * (t.image.rows - 2));
@@ -408,9 +436,15 @@ PhotometricAlignResult AlignPhotometric(const cv::Mat& target, const PtzPose& pr
   result.correlation = var_t > 1e-9 && var_s > 1e-9 ? (sts - st * ss / n) / std::sqrt(var_t * var_s) : 0.0;
   const Eigen::Vector3d units = PixelUnits(a.pose, intrinsics);
   const Eigen::Matrix3d unit_inverse = units.cwiseInverse().asDiagonal();
-  result.information = unit_inverse * information * unit_inverse;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(result.information);
-  const double lambda_max = eigen.eigenvalues()[2], lambda_min = eigen.eigenvalues()[0];
+  // The texture's share: the noise's expected share subtracted, the rest clamped to be positive
+  // semi-definite.
+  const double gradient_noise =
+      GradientNoiseVariance(GreyFloat(target), options.blur_sigma_px, &result.image_noise);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(
+      unit_inverse * (information - gradient_noise * noise_information) * unit_inverse);
+  const Eigen::Vector3d lambda = eigen.eigenvalues().cwiseMax(0.0);
+  result.information = eigen.eigenvectors() * lambda.asDiagonal() * eigen.eigenvectors().transpose();
+  const double lambda_max = lambda[2], lambda_min = lambda[0];
   result.isotropy = lambda_max > 0.0 ? std::max(lambda_min, 0.0) / lambda_max : 0.0;
   const double inf = std::numeric_limits<double>::infinity();
   if (lambda_min > 1e-12 * std::max(lambda_max, 1e-300)) {

@@ -3,6 +3,8 @@
 // readings' noise of `ptzmr synth` (0.5°, 3 %). And what must stay left out: a white wall and a sky
 // that is a pure vertical gradient. The warp's Jacobians against central finite differences.
 #include "ptzmr/geometry/angles.h"
+#include "ptzmr/io/dataset.h"
+#include "ptzmr/map/map_builder.h"
 #include "ptzmr/map/match_refine.h"
 #include "ptzmr/map/photometric_align.h"
 #include "ptzmr/synth/view_render.h"
@@ -10,6 +12,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 
 namespace ptzmr {
@@ -123,7 +126,7 @@ TEST(PhotometricAlign, GradientSkyIsLeftOut) {
   const PtzPose prior = PtzPose::FromDegrees(kSkyPan, kSkyTilt, kFocal);
   const PhotometricAlignResult r = AlignPhotometric(sky, prior, References(), kCamera, {});
   EXPECT_FALSE(r.success);
-  EXPECT_FALSE(r.reason.empty());
+  EXPECT_NE(r.reason.find("no texture to align"), std::string::npos) << r.reason;
 }
 
 TEST(PhotometricAlign, NoReferenceIsLeftOutWithAReason) {
@@ -176,6 +179,42 @@ TEST(PhotometricAlign, LeftOutViewsArePosedInTheReport) {
                 "featureless (0 SIFT features); not posed photometrically: no texture", 0),
             0u)
       << poses.dropped[0].reason;
+}
+
+// End to end: BuildMap leaves the sky view out of stage 2 (too few SIFT features to verify a pair)
+// and poses it photometrically; it is in the map, counted in the report, and nothing is dropped.
+TEST(PhotometricAlign, BuildMapKeepsTheSkyView) {
+  testing::TempDir dir;
+  std::vector<ViewRow> rows;
+  const auto add = [&](const std::string& name, double pan, double tilt, double pan_error, double tilt_error,
+                       double focal_error, unsigned seed) {
+    cv::imwrite((dir / (name + ".png")).string(), Render(pan, tilt, seed));
+    rows.push_back({name, name + ".png", pan + pan_error, tilt + tilt_error, kFocal * (1.0 + focal_error)});
+  };
+  // The row below as in the 99-view set, readings off by the readings' noise.
+  add("below_left", kSkyPan - 21.2, kSkyTilt - 11.3, 0.3, -0.2, 0.02, 21);
+  add("below", kSkyPan - 2.0, kSkyTilt - 11.3, -0.2, 0.3, -0.03, 22);
+  add("below_right", kSkyPan + 19.2, kSkyTilt - 11.3, 0.1, -0.4, 0.01, 23);
+  // A second row, so that stage 2 fixes tilt and focal (one row alone leaves them coupled).
+  add("low_left", kSkyPan - 21.2, kSkyTilt - 22.6, -0.1, 0.2, -0.02, 25);
+  add("low", kSkyPan - 2.0, kSkyTilt - 22.6, 0.4, 0.1, 0.03, 26);
+  add("low_right", kSkyPan + 19.2, kSkyTilt - 22.6, -0.3, -0.3, 0.01, 27);
+  add("sky", kSkyPan, kSkyTilt, 0.4, -0.5, 0.03, 24);
+  WriteViews(dir / "views.csv", rows);
+  MapBuildOptions options;
+  options.make_panorama = false;
+  const MapBuildReport report = BuildMap(dir.path(), options);
+  EXPECT_TRUE(report.dropped_views.empty()) << report.dropped_views[0];
+  ASSERT_EQ(report.photometric.posed, 1);
+  EXPECT_EQ(report.photometric.posed_views[0], "sky");
+  ASSERT_EQ(report.map.views.size(), 7u);
+  const PtzPose& below = report.map.views[1].pose;
+  const PtzPose& sky = report.map.views[6].pose;
+  EXPECT_EQ(report.map.views[6].name, "sky");
+  // Relative to the SIFT-posed view below (the pan gauge follows the readings): within 0.02°.
+  EXPECT_NEAR(WrapDeg(sky.pan_deg() - below.pan_deg()), 2.0, 0.02);
+  EXPECT_NEAR(sky.tilt_deg(), kSkyTilt, 0.02);
+  EXPECT_NEAR(sky.focal_px / kFocal - 1.0, 0.0, 2e-3);
 }
 
 } // namespace

@@ -63,6 +63,7 @@ struct Result {
   double seconds = 0.0;                        // wall
   double cpu_seconds = 0.0;                    // process CPU time (all threads)
   std::map<std::string, ptzmr::PtzPose> poses; // kept views
+  std::vector<std::string> photometric;        // ptzmr: of which posed by photometric alignment
 };
 
 struct Errors {
@@ -78,7 +79,10 @@ double Median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-Errors Evaluate(const Result& r, const std::vector<ptzmr::ViewPoseRow>& truth) {
+// Aligned errors of the kept views (or of `only` among them; the pan offset is always the median
+// over all kept views, as the map's gauge is).
+Errors Evaluate(const Result& r, const std::vector<ptzmr::ViewPoseRow>& truth,
+                const std::vector<std::string>* only = nullptr) {
   std::vector<double> pan_diff;
   for (const auto& t : truth) {
     auto it = r.poses.find(t.view);
@@ -90,7 +94,8 @@ Errors Evaluate(const Result& r, const std::vector<ptzmr::ViewPoseRow>& truth) {
   std::vector<double> pan, tilt, focal;
   for (const auto& t : truth) {
     auto it = r.poses.find(t.view);
-    if (it == r.poses.end())
+    if (it == r.poses.end() ||
+        (only != nullptr && std::find(only->begin(), only->end(), t.view) == only->end()))
       continue;
     pan.push_back(std::abs(ptzmr::WrapDeg(it->second.pan_deg() - t.pan_deg - offset)));
     tilt.push_back(std::abs(it->second.tilt_deg() - t.tilt_deg));
@@ -142,7 +147,7 @@ std::map<std::string, ptzmr::PtzPose> FromOpenCv(const std::vector<cv::detail::C
 // override its pose detection scale and refinement cap).
 Result RunPtzmr(const std::vector<cv::Mat>& images, const std::vector<std::string>& names,
                 const std::vector<ptzmr::ViewRow>& readings, const ptzmr::MapBuildOptions& map) {
-  Result r{"ptzmr", 0.0, 0.0, {}};
+  Result r{"ptzmr", 0.0, 0.0, {}, {}};
   const auto start = Clock::now();
   const double cpu_start = CpuSeconds();
   const ptzmr::SiftOptions sift = ptzmr::PoseSiftOptions(map, images[0].cols);
@@ -180,12 +185,13 @@ Result RunPtzmr(const std::vector<cv::Mat>& images, const std::vector<std::strin
   for (std::size_t i = 0; i < images.size(); ++i)
     if (report.kept[i])
       r.poses[names[i]] = report.poses[i];
+  r.photometric = photometric.posed_views;
   return r;
 }
 
 Result RunStitcher(const std::vector<cv::Mat>& images, const std::vector<std::string>& names,
                    const std::map<std::string, ptzmr::ViewPoseRow>& truth) {
-  Result r{"cv-stitcher", 0.0, 0.0, {}};
+  Result r{"cv-stitcher", 0.0, 0.0, {}, {}};
   const auto start = Clock::now();
   const double cpu_start = CpuSeconds();
   cv::Ptr<cv::Stitcher> stitcher = cv::Stitcher::create(cv::Stitcher::PANORAMA);
@@ -203,7 +209,7 @@ Result RunStitcher(const std::vector<cv::Mat>& images, const std::vector<std::st
 Result RunDetail(const std::vector<cv::Mat>& images, const std::vector<std::string>& names,
                  const std::map<std::string, ptzmr::ViewPoseRow>& truth) {
   using namespace cv::detail;
-  Result r{"cv-detail", 0.0, 0.0, {}};
+  Result r{"cv-detail", 0.0, 0.0, {}, {}};
   const auto start = Clock::now();
   const double cpu_start = CpuSeconds();
   std::vector<ImageFeatures> features(images.size());
@@ -285,7 +291,8 @@ void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_
     for (const std::string& name : h.unconnected)
       std::printf("hugin dropped %s: no control points to the biggest connected group\n", name.c_str());
     if (h.available)
-      results.push_back({h.method, h.seconds, h.cpu_seconds, FromOpenCv(h.cameras, h.indices, names, truth)});
+      results.push_back(
+          {h.method, h.seconds, h.cpu_seconds, FromOpenCv(h.cameras, h.indices, names, truth), {}});
   }
 
   std::printf("\n%s: %zu views of %dx%d\n", dir.string().c_str(), images.size(), images[0].cols,
@@ -299,6 +306,12 @@ void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_
     std::printf("%-12s %3d/%-3zu %9.3f %9.3f %10.5f %10.5f %10.5f %10.5f %10.4f %10.4f\n", r.method.c_str(),
                 e.compared, images.size(), r.seconds, r.cpu_seconds, e.median_pan, e.max_pan, e.median_tilt,
                 e.max_tilt, e.median_focal, e.max_focal);
+    if (!r.photometric.empty()) {
+      const Errors p = Evaluate(r, truth_rows, &r.photometric);
+      std::printf("%-12s %3d/%-3zu %9s %9s %10.5f %10.5f %10.5f %10.5f %10.4f %10.4f\n", " photometric",
+                  p.compared, images.size(), "", "", p.median_pan, p.max_pan, p.median_tilt, p.max_tilt,
+                  p.median_focal, p.max_focal);
+    }
   }
   for (std::size_t k = 1; k < results.size(); ++k) {
     const Errors& o = errors[k];
@@ -334,6 +347,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("!--no-photometric", map.photometric_posing,
                "ptzmr: leave out views SIFT cannot pose instead of aligning them photometrically");
+  app.add_option("--photo-blur", map.photometric.blur_sigma_px,
+                 "ptzmr: Gaussian smoothing of the photometric alignment's finest level, px")
+      ->capture_default_str();
+  app.add_option("--photo-refs", map.photometric.max_references,
+                 "ptzmr: posed views a left-out view is aligned against (nearest first)")
+      ->capture_default_str();
   app.add_option("--max-matching", map.poses.max_matching_features,
                  "ptzmr: strongest features matched per view (0 = all)")
       ->capture_default_str();

@@ -15,8 +15,9 @@
 //   - the aligned images correlate (normalised cross-correlation over the overlap);
 //   - the target's own texture fixes all three parameters: the information matrix
 //     Λ = Σ (∇T · ∂x/∂p)(∇T · ∂x/∂p)ᵀ in pixel units (∂x/∂p: how a fixed ray's pixel moves with
-//     the target pose) is well conditioned (isotropy λmin/λmax) and its predicted standard
-//     deviations σ²Λ⁻¹ are small — a white wall or a pure gradient sky fails here;
+//     the target pose), less the share the target's own sensor noise gives (noise from Immerkær's
+//     estimator through the same filters), is well conditioned (isotropy λmin/λmax) and its
+//     predicted standard deviations σ²Λ⁻¹ are small — a white wall or a pure gradient sky fails here;
 //   - starts a few pixels apart converge to the same pose (noise gradients look like information to
 //     Λ but do not attract the solution).
 #pragma once
@@ -65,7 +66,8 @@ struct PhotometricAlignResult {
   double overlap = 0.0;
   double correlation = 0.0;
   double noise_level = 0.0;                              // robust residual scale, grey levels
-  Eigen::Matrix3d information = Eigen::Matrix3d::Zero(); // Λ in pixel units (pan, tilt, focal)
+  double image_noise = 0.0;                              // the target's sensor noise estimate, grey levels
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero(); // Λ in pixel units (pan, tilt, focal), noise removed
   double isotropy = 0.0;
   Eigen::Vector3d std_px = Eigen::Vector3d::Zero(); // predicted σ of pan, tilt, focal in pixels
   double start_spread_px = 0.0;
