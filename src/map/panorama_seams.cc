@@ -112,12 +112,20 @@ std::vector<cv::Mat> FindSeams(const std::vector<Piece>& pieces, const std::vect
       ParallelFor(round.size(), num_threads, [&](std::size_t k) {
         const std::size_t i = static_cast<std::size_t>(round[k].first);
         const std::size_t j = static_cast<std::size_t>(round[k].second);
-        const std::vector<cv::UMat> pair_sources = {sources[i], sources[j]};
-        const std::vector<cv::Point> pair_corners = {rects[i].tl(), rects[j].tl()};
         // A cut only narrows the masks where both are set; earlier cuts may have left none.
         if (!MasksMeet(seam_masks[i], rects[i], seam_masks[j], rects[j]))
           return;
-        std::vector<cv::UMat> pair_masks = {seam_masks[i], seam_masks[j]}; // shares their data
+        // The finders read the pair's overlap and a band of kGap pixels around it (OpenCV's `gap`): the
+        // pieces cropped to that (views into them) give the same cut for less work, the gradients of the
+        // colour-gradient cost included (filters of a view read the pixels around it).
+        constexpr int kGap = 10;
+        const cv::Rect band = ((rects[i] & rects[j]) - cv::Point(kGap, kGap)) + cv::Size(2 * kGap, 2 * kGap);
+        const cv::Rect crop_i = band & rects[i], crop_j = band & rects[j];
+        const std::vector<cv::UMat> pair_sources = {sources[i](crop_i - rects[i].tl()),
+                                                    sources[j](crop_j - rects[j].tl())};
+        const std::vector<cv::Point> pair_corners = {crop_i.tl(), crop_j.tl()};
+        std::vector<cv::UMat> pair_masks = {seam_masks[i](crop_i - rects[i].tl()),
+                                            seam_masks[j](crop_j - rects[j].tl())}; // views of the masks
         if (seams == PanoramaOptions::Seams::kGraphCut) {
           cv::detail::GraphCutSeamFinder finder(cv::detail::GraphCutSeamFinderBase::COST_COLOR_GRAD);
           finder.find(pair_sources, pair_corners, pair_masks);

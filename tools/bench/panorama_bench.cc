@@ -1,0 +1,141 @@
+// Panorama benchmark (stage 3 of `ptzmr map`, panorama.h): ComposePanorama on views rendered from a
+// real panorama, on one thread (the baseline: the sequential loops of OpenCV's stitching_detailed)
+// and on all cores, side by side in one run, with the sub-stage times and whether the two panoramas
+// are identical (they must be: the parallel seam cuts keep each piece's pairs in order).
+// Sets: 99 views of 320×180 (a dense grid, as the map bench's 99-view set) and 10 views of 640×360.
+// Every view has a different exposure and an occluder of its own (a single-frame background), so that
+// the seams have choices to make. Build Release; run alone.
+//
+//   ptzmr_panorama_bench [--panorama FILE] [--threads N] [--repeats N]
+#include "ptzmr/geometry/angles.h"
+#include "ptzmr/map/panorama.h"
+#include "ptzmr/synth/view_render.h"
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace {
+
+struct ViewSet {
+  std::string name;
+  ptzmr::CameraIntrinsics intrinsics;
+  std::vector<ptzmr::PtzPose> poses;
+  std::vector<cv::Mat> images;
+};
+
+// A grid of cols × rows views, pan and tilt spaced for about half an image of overlap.
+ViewSet MakeSet(const cv::Mat& panorama, const std::string& name, int width, int height, double focal_px,
+                int cols, int rows, unsigned seed) {
+  ViewSet set;
+  set.name = name;
+  set.intrinsics = ptzmr::CameraIntrinsics::Centered(width, height);
+  const double hfov_deg = 2.0 * std::atan(width / (2.0 * focal_px)) * 180.0 / ptzmr::kPi;
+  const double vfov_deg = 2.0 * std::atan(height / (2.0 * focal_px)) * 180.0 / ptzmr::kPi;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> jitter(-0.5, 0.5), exposure(0.85, 1.15), unit(0.0, 1.0);
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      const double pan = (c - 0.5 * (cols - 1)) * 0.5 * hfov_deg + jitter(rng);
+      const double tilt = (r - 0.5 * (rows - 1)) * 0.5 * vfov_deg + jitter(rng);
+      set.poses.push_back(ptzmr::PtzPose::FromDegrees(pan, tilt, focal_px));
+      cv::Mat view = ptzmr::RenderView(panorama, set.poses.back(), set.intrinsics);
+      view.convertTo(view, CV_8UC3, exposure(rng));
+      // An occluder of this view only (a passer-by in a single-frame background).
+      const int w = width / 8, h = height / 3;
+      const cv::Rect box(static_cast<int>(unit(rng) * (width - w)),
+                         static_cast<int>(unit(rng) * (height - h)), w, h);
+      view(box).setTo(cv::Scalar(40.0 + 150.0 * unit(rng), 60.0, 200.0 * unit(rng)));
+      set.images.push_back(view);
+    }
+  }
+  return set;
+}
+
+struct Run {
+  ptzmr::PanoramaReport report;
+  double wall_s = 1e300;
+  double cpu_s = 0.0;
+};
+
+double ProcessCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+Run Compose(const ViewSet& set, int threads, int repeats) {
+  ptzmr::PanoramaOptions options;
+  options.num_threads = threads;
+  Run best;
+  for (int k = 0; k < repeats; ++k) {
+    const double cpu0 = ProcessCpuSeconds();
+    const auto start = std::chrono::steady_clock::now();
+    ptzmr::PanoramaReport report = ptzmr::ComposePanorama(set.images, set.poses, set.intrinsics, options);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (wall < best.wall_s) {
+      best.wall_s = wall;
+      best.cpu_s = ProcessCpuSeconds() - cpu0;
+      best.report = std::move(report);
+    }
+  }
+  return best;
+}
+
+void PrintRun(const char* label, const Run& run, const Run& baseline) {
+  const ptzmr::PanoramaTimings& t = run.report.timings;
+  std::printf("  %-12s %8.2f %8.2f %7.2fx | %6.2f %6.2f %6.2f %6.2f %6.2f %6.2f %6.2f\n", label, run.wall_s,
+              run.cpu_s, baseline.wall_s / run.wall_s, t.layout_s, t.low_warp_s, t.gains_s, t.seams_s,
+              t.pieces_s, t.feed_s, t.blend_s);
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Panorama composition on one thread and on all cores (same run, same views)"};
+  std::string panorama_path = std::string(PTZMR_DEFAULT_SHARED_DATA) + "/panoramas/pannellum-examplepano.jpg";
+  int threads = 0;
+  int repeats = 1;
+  app.add_option("--panorama", panorama_path, "Equirectangular image to render the views from")
+      ->capture_default_str();
+  app.add_option("--threads", threads, "Threads of the parallel run (0 = all cores)")
+      ->check(CLI::Range(0, 256))
+      ->capture_default_str();
+  app.add_option("--repeats", repeats, "Runs per figure (the fastest is reported)")
+      ->check(CLI::Range(1, 20))
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  const cv::Mat full = cv::imread(panorama_path, cv::IMREAD_COLOR);
+  if (full.empty()) {
+    std::fprintf(stderr, "ptzmr_panorama_bench: error: cannot read %s\n", panorama_path.c_str());
+    return 1;
+  }
+  cv::Mat panorama;
+  cv::resize(full, panorama, cv::Size(4096, 2048), 0, 0, cv::INTER_AREA);
+  const std::vector<ViewSet> sets = {MakeSet(panorama, "99 x 320x180", 320, 180, 300.0, 11, 9, 1),
+                                     MakeSet(panorama, "10 x 640x360", 640, 360, 600.0, 5, 2, 2)};
+  std::printf("ComposePanorama, seconds (fastest of %d); baseline: one thread\n", repeats);
+  std::printf("  %-12s %8s %8s %8s | %6s %6s %6s %6s %6s %6s %6s\n", "run", "wall", "cpu", "speed", "layout",
+              "lowres", "gains", "seams", "pieces", "feed", "blend");
+  for (const ViewSet& set : sets) {
+    const Run one = Compose(set, 1, repeats);
+    const Run all = Compose(set, threads, repeats);
+    const cv::Mat& a = one.report.panorama;
+    const cv::Mat& b = all.report.panorama;
+    const double max_diff = a.size() == b.size() ? cv::norm(a, b, cv::NORM_INF) : -1.0;
+    std::printf("%s: panorama %dx%d\n", set.name.c_str(), a.cols, a.rows);
+    PrintRun("1 thread", one, one);
+    PrintRun(threads == 0 ? "all cores" : "--threads", all, one);
+    std::printf("  identical panoramas: %s (max difference %.0f)\n", max_diff == 0.0 ? "yes" : "NO",
+                max_diff);
+  }
+  return 0;
+}
