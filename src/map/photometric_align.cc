@@ -343,6 +343,7 @@ void PhotometricAlignOptions::Check() const {
   Require(min_isotropy >= 0.0 && min_isotropy <= 1.0, "photometric alignment: min_isotropy in [0, 1]");
   Require(max_std_px > 0.0 && start_offset_px >= 0.0 && max_start_spread_px > 0.0,
           "photometric alignment: max_std_px, max_start_spread_px must be positive");
+  Require(num_threads >= 0, "photometric alignment: num_threads must not be negative");
 }
 
 bool WarpToReference(const Eigen::Vector2d& target_pixel, const PtzPose& target, const PtzPose& reference,

@@ -2,6 +2,7 @@
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/geometry/rotation.h"
 #include "ptzmr/map/photometric_align.h"
+#include "ptzmr/util/parallel.h"
 
 #include <algorithm>
 #include <chrono>
@@ -49,65 +50,73 @@ PhotometricPosingReport PoseLeftOutViews(const std::vector<ViewFeatures>& views,
 
   std::map<int, std::string> failure;               // last reason per attempted view
   std::map<int, std::vector<int>> references_tried; // reference set of the last attempt
-  // Pass 0 aligns against the views posed by features only; later passes may also use views posed
-  // photometrically (chained alignments add their errors up: used only where nothing else overlaps).
-  const std::vector<bool> posed_by_features = poses->kept;
-  for (int pass = 0, progress = 1; progress; ++pass) {
-    progress = 0;
-    for (std::size_t d = 0; d < poses->dropped.size();) {
-      const int v = poses->dropped[d].view;
-      const ViewFeatures& view = views[static_cast<std::size_t>(v)];
-      if (!view.pan_deg || !view.tilt_deg || view.image.empty()) {
-        ++d;
+  // Each pass aligns, in parallel, against the views posed before it: pass 0 against the views posed
+  // by features only; later ones may use views posed photometrically (chained alignments add their
+  // errors up: used only where nothing else overlaps, i.e. where the reference set changed).
+  struct Task {
+    int view = 0;
+    PtzPose prior;
+    std::vector<int> references;
+    PhotometricAlignResult result;
+  };
+  for (bool progress = true; progress;) {
+    progress = false;
+    std::vector<Task> tasks;
+    for (const DroppedView& d : poses->dropped) {
+      const ViewFeatures& view = views[static_cast<std::size_t>(d.view)];
+      if (!view.pan_deg || !view.tilt_deg || view.image.empty())
         continue;
-      }
       const double focal = view.focal_px && *view.focal_px > 0.0 ? *view.focal_px : median_focal;
-      const PtzPose prior = PtzPose::FromDegrees(*view.pan_deg, *view.tilt_deg, focal);
+      Task task{d.view, PtzPose::FromDegrees(*view.pan_deg, *view.tilt_deg, focal), {}, {}};
       // The nearest posed views whose field of view can overlap the reading's.
       std::vector<std::pair<double, int>> near;
       for (std::size_t u = 0; u < views.size(); ++u) {
-        if (!poses->kept[u] || views[u].image.empty() || (pass == 0 && !posed_by_features[u]))
+        if (!poses->kept[u] || views[u].image.empty())
           continue;
         const PtzPose& pose = poses->poses[u];
-        const double angle = AngleBetween(Axis(prior), Axis(pose));
+        const double angle = AngleBetween(Axis(task.prior), Axis(pose));
         if (angle < HalfDiagonalFovRad(focal, intrinsics) + HalfDiagonalFovRad(pose.focal_px, intrinsics))
           near.emplace_back(angle, static_cast<int>(u));
       }
       std::sort(near.begin(), near.end());
       near.resize(std::min(near.size(), static_cast<std::size_t>(options.max_references)));
-      std::vector<int> chosen;
       for (const auto& [angle, u] : near)
-        chosen.push_back(u);
-      auto tried = references_tried.find(v);
-      if (tried != references_tried.end() && tried->second == chosen) {
-        ++d; // nothing new to align against
-        continue;
-      }
-      references_tried[v] = chosen;
+        task.references.push_back(u);
+      auto tried = references_tried.find(d.view);
+      if (tried != references_tried.end() && tried->second == task.references)
+        continue; // nothing new to align against
+      references_tried[d.view] = task.references;
+      tasks.push_back(std::move(task));
+    }
+    ParallelFor(tasks.size(), options.num_threads, [&](std::size_t k) {
+      Task& task = tasks[k];
       std::vector<PhotometricReference> references;
-      for (const int u : chosen)
+      for (const int u : task.references)
         references.push_back(
             {views[static_cast<std::size_t>(u)].image, poses->poses[static_cast<std::size_t>(u)]});
-      const PhotometricAlignResult result =
-          AlignPhotometric(view.image, prior, references, intrinsics, options);
+      task.result = AlignPhotometric(views[static_cast<std::size_t>(task.view)].image, task.prior, references,
+                                     intrinsics, options);
+    });
+    for (const Task& task : tasks) {
+      const std::size_t v = static_cast<std::size_t>(task.view);
+      const PhotometricAlignResult& result = task.result;
       if (!result.success) {
-        failure[v] = result.reason;
-        ++d;
+        failure[task.view] = result.reason;
         continue;
       }
-      poses->kept[static_cast<std::size_t>(v)] = true;
-      poses->poses[static_cast<std::size_t>(v)] = result.pose;
+      poses->kept[v] = true;
+      poses->poses[v] = result.pose;
       if (poses->initial_poses.size() == views.size())
-        poses->initial_poses[static_cast<std::size_t>(v)] = prior;
-      poses->dropped.erase(poses->dropped.begin() + static_cast<std::ptrdiff_t>(d));
-      failure.erase(v);
-      report.posed_views.push_back(view.name);
-      report.notes.push_back(view.name + ": " + std::to_string(references.size()) + " references, sigma " +
-                             Fixed(result.std_px.maxCoeff(), 3) + " px, isotropy " +
+        poses->initial_poses[v] = task.prior;
+      std::erase_if(poses->dropped, [&](const DroppedView& d) { return d.view == task.view; });
+      failure.erase(task.view);
+      report.posed_views.push_back(views[v].name);
+      report.notes.push_back(views[v].name + ": " + std::to_string(task.references.size()) +
+                             " references, sigma " + Fixed(result.std_px.maxCoeff(), 3) + " px, isotropy " +
                              Fixed(result.isotropy, 4) + ", correlation " + Fixed(result.correlation, 3) +
                              ", start spread " + Fixed(result.start_spread_px, 3) + " px");
       ++report.posed;
-      progress = 1;
+      progress = true;
     }
   }
   report.attempted = static_cast<int>(references_tried.size());

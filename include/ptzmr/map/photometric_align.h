@@ -47,6 +47,7 @@ struct PhotometricAlignOptions {
   double max_std_px = 0.05;          // predicted σ of every parameter (pixels at the image edge)
   double start_offset_px = 2.0;      // the extra starts: prior ± this in pan and tilt
   double max_start_spread_px = 0.05; // the starts' final poses agree within this
+  int num_threads = 0;               // PoseLeftOutViews: views aligned in parallel; 0 = hardware concurrency
 
   void Check() const; // throws Error
 };
@@ -108,10 +109,10 @@ struct PhotometricPosingReport {
 
 // Every view that EstimateViewPoses left out and that has pan and tilt readings (focal: its reading,
 // else the median of the posed views) is aligned against the posed views (their images: views[i].image,
-// RefinementImage()s) near its reading, in passes until no more views are posed (a view posed in one
-// pass is a reference in the next). Posed views become kept in `poses` (pose, initial pose = the
-// reading) and leave poses->dropped; the others keep their reason with the alignment's appended.
-// Does nothing with lens distortion.
+// RefinementImage()s) near its reading, in passes until no more views are posed (the views of a pass
+// in parallel; a view posed in one pass is a reference in the next). Posed views become kept in `poses`
+// (pose, initial pose = the reading) and leave poses->dropped; the others keep their reason with the
+// alignment's appended. Does nothing with lens distortion.
 PhotometricPosingReport PoseLeftOutViews(const std::vector<ViewFeatures>& views,
                                          const CameraIntrinsics& intrinsics,
                                          const PhotometricAlignOptions& options, ViewPosesReport* poses);
