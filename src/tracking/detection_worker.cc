@@ -1,5 +1,7 @@
 #include "detection_worker.h"
 
+#include "detection_plan.h"
+
 #include <algorithm>
 #include <cmath>
 #include <ctime>
@@ -10,19 +12,35 @@ namespace ptzmr::tracking_internal {
 
 void MatchVisible(const KeyRayMap& map, const FeatureSet& features, const PtzPose& pose,
                   const CameraIntrinsics& intrinsics, double margin_px, const GatedMatchOptions& gated,
-                  std::vector<int>* visible, std::vector<Eigen::Vector2d>* predicted_px,
-                  Correspondences* out) {
+                  std::vector<int>* visible, std::vector<Eigen::Vector2d>* predicted_px, Correspondences* out,
+                  const std::vector<cv::Rect>& within) {
   out->clear();
   map.QueryVisible(pose, intrinsics, margin_px, visible);
   if (visible->empty() || features.empty())
     return;
   predicted_px->resize(visible->size());
+  std::size_t n = 0;
+  const double grow = gated.gate_radius_px;
   for (std::size_t i = 0; i < visible->size(); ++i) {
-    (*predicted_px)[i] =
-        ProjectRayInMount(map[static_cast<std::size_t>((*visible)[i])].ray_in_mount.cast<double>(), pose,
-                          intrinsics)
+    const int id = (*visible)[i];
+    const Eigen::Vector2d p =
+        ProjectRayInMount(map[static_cast<std::size_t>(id)].ray_in_mount.cast<double>(), pose, intrinsics)
             .pixel;
+    bool inside = within.empty();
+    for (std::size_t k = 0; k < within.size() && !inside; ++k) {
+      const cv::Rect& r = within[k];
+      inside =
+          p.x() >= r.x - grow && p.x() <= r.br().x + grow && p.y() >= r.y - grow && p.y() <= r.br().y + grow;
+    }
+    if (!inside)
+      continue;
+    (*visible)[n] = id;
+    (*predicted_px)[n++] = p;
   }
+  visible->resize(n);
+  predicted_px->resize(n);
+  if (n == 0)
+    return;
   const cv::Mat train = map.DescriptorsFloat(*visible);
   for (const Match& m : MatchGated(features, train, *predicted_px, gated)) {
     const int id = (*visible)[static_cast<std::size_t>(m.train)];
@@ -102,6 +120,7 @@ DetectionWorker::~DetectionWorker() {
 void DetectionWorker::Submit(DetectionJob job) {
   std::unique_lock<std::mutex> lock(mutex_);
   cv_.wait(lock, [&] { return !has_job_; }); // a discarded job may still run
+  (job.kind == DetectionKind::kFull ? counts_.full : counts_.strips) += 1;
   job_ = std::move(job);
   has_job_ = true;
   has_result_ = false;
@@ -158,6 +177,10 @@ void DetectionWorker::Run() {
 }
 
 namespace {
+// Border around an entering strip for SIFT's blur and descriptor support (a descriptor of a keypoint
+// of size s spans about 5 s; keypoints too close to a cut side are dropped, detection_plan.h).
+constexpr int kStripBorderPx = 48;
+
 double ThreadCpuSeconds() { // this thread's CPU time: what the second core spends, whatever the load
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -171,15 +194,35 @@ DetectionResult DetectionWorker::Detect(const DetectionJob& job) {
   r.frame = job.frame;
   r.gray = job.gray;
   r.pose = job.pose;
-  const FeatureSet features = detector_.Detect(job.gray);
+  // The new SIFT matches (the whole frame, or the entering strips only), then the followed points of
+  // the job's frame with them: all are solved together and the inliers become the next anchor set.
+  Correspondences matches;
+  const FeatureSet features = job.kind == DetectionKind::kFull
+                                  ? detector_.Detect(job.gray)
+                                  : DetectRegions(detector_, job.gray, job.strips, kStripBorderPx);
   MatchVisible(map_, features, job.pose, job.intrinsics, options_.visible_margin_px, options_.gated,
-               &visible_, &predicted_px_, &r.inliers);
+               &visible_, &predicted_px_, &matches,
+               job.kind == DetectionKind::kStrips ? job.strips : std::vector<cv::Rect>{});
+  // A key-ray both followed and matched takes the fresh SIFT position (its own error, not one carried
+  // through the frames it was followed in).
+  r.inliers = std::move(matches);
+  std::vector<int> matched_ids = r.inliers.ids;
+  std::sort(matched_ids.begin(), matched_ids.end());
+  const Correspondences& f = job.followed;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    if (std::binary_search(matched_ids.begin(), matched_ids.end(), f.ids[i]))
+      continue;
+    r.inliers.pixels.push_back(f.pixels[i]);
+    r.inliers.rays.push_back(f.rays[i]);
+    r.inliers.ids.push_back(f.ids[i]);
+    r.inliers.strength.push_back(i < f.strength.size() ? f.strength[i] : 0.0f);
+  }
   if (static_cast<int>(r.inliers.size()) >= options_.min_inliers) {
     const PtzPoseEstimateReport e = EstimatePtzPose(r.inliers.pixels, r.inliers.rays, job.intrinsics,
                                                     options_.estimate, job.pose.focal_px);
     r.ok = e.success && e.ransac.num_inliers >= options_.min_inliers;
     if (r.ok) {
-      KeepInliers(e.ransac.inlier_mask, true, options_.max_klt_points, &r.inliers);
+      KeepSpread(e.ransac.inlier_mask, options_.max_klt_points, job.gray.size(), &r.inliers);
       r.pose = e.pose; // the anchors' frame pose (for the warp), from all inliers
     }
   }

@@ -33,11 +33,12 @@ struct Correspondences {
 };
 
 // SIFT features of a frame matched to the key-rays visible from pose (gated around their projections).
-// visible, predicted_px: scratch buffers.
+// within: when not empty, only key-rays projected inside these regions (grown by the gate) compete
+// (the features were detected there). visible, predicted_px: scratch buffers.
 void MatchVisible(const KeyRayMap& map, const FeatureSet& features, const PtzPose& pose,
                   const CameraIntrinsics& intrinsics, double margin_px, const GatedMatchOptions& gated,
-                  std::vector<int>* visible, std::vector<Eigen::Vector2d>* predicted_px,
-                  Correspondences* out);
+                  std::vector<int>* visible, std::vector<Eigen::Vector2d>* predicted_px, Correspondences* out,
+                  const std::vector<cv::Rect>& within = {});
 
 // Relocalisation: a vocabulary index over the strongest key-rays (at most relocalize_max_keyrays, by
 // views then response), and SIFT features matched against it with no prior (into *out).
@@ -49,11 +50,22 @@ void MatchGlobal(const KeyRayMap& map, const VocabularyIndex& index, const Featu
 // Keeps the correspondences of mask (non-zero), strongest first, at most max_count.
 void KeepInliers(const std::vector<char>& mask, bool by_strength, int max_count, Correspondences* c);
 
+// What a job detects (detection_plan.h).
+enum class DetectionKind { kFull, kStrips };
+
 struct DetectionJob {
   long long frame = 0; // tracker frame number
   cv::Mat gray;        // owned copy
   PtzPose pose;
   CameraIntrinsics intrinsics;
+  DetectionKind kind = DetectionKind::kFull;
+  std::vector<cv::Rect> strips; // kStrips: SIFT only there
+  Correspondences followed;     // kStrips: the tracker's inliers in this frame, re-anchored with the matches
+};
+
+// Jobs submitted, by kind.
+struct DetectionCounts {
+  int full = 0, strips = 0;
 };
 
 struct DetectionResult {
@@ -85,6 +97,10 @@ public:
     const std::lock_guard<std::mutex> lock(mutex_);
     return busy_seconds_;
   }
+  DetectionCounts counts() const {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return counts_;
+  }
 
 private:
   void Run();
@@ -105,6 +121,7 @@ private:
   DetectionJob job_;
   DetectionResult result_;
   double busy_seconds_ = 0.0;
+  DetectionCounts counts_;
   std::thread thread_;
 };
 

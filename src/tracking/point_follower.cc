@@ -24,22 +24,27 @@ std::size_t PyramidBytes(const std::vector<cv::Mat>& pyramid) {
 }
 } // namespace
 
-void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::vector<cv::Mat>* out) {
+void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::vector<cv::Mat>* out,
+                     bool with_derivatives) {
   cv::buildOpticalFlowPyramid(gray, *out, cv::Size(options.klt_window_px, options.klt_window_px),
-                              options.klt_levels, true);
+                              options.klt_levels, with_derivatives);
 }
 
 void PointFollower::Reset() {
   prev_pyramid_.clear();
   anchor_px_.clear();
   anchor_ids_.clear();
+  anchor_strength_.clear();
   track_px_.clear();
   track_ids_.clear();
+  track_strength_.clear();
   warped_valid_ = false;
 }
 
 void PointFollower::BeginFrame(const cv::Mat& gray) {
-  BuildKltPyramid(gray, options_, &pyramid_);
+  // Without forward-backward, LK follows from this frame only for the chain of the next frame, which
+  // is rarely followed (Follow): cv::calcOpticalFlowPyrLK then takes the derivatives itself.
+  BuildKltPyramid(gray, options_, &pyramid_, options_.klt_forward_backward);
 }
 
 void PointFollower::EndFrame(bool keep) {
@@ -49,6 +54,7 @@ void PointFollower::EndFrame(bool keep) {
     prev_pyramid_.clear();
     track_px_.clear();
     track_ids_.clear();
+    track_strength_.clear();
   }
 }
 
@@ -62,14 +68,15 @@ void PointFollower::SetAnchors(cv::Mat gray, std::vector<cv::Mat> pyramid, const
   for (const Eigen::Vector2d& p : inliers.pixels)
     anchor_px_.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
   anchor_ids_ = inliers.ids;
+  anchor_strength_ = inliers.strength;
+  anchor_strength_.resize(anchor_ids_.size(), 0.0f);
 }
 
 void PointFollower::SetAnchorsFromCurrent(const cv::Mat& gray, const Correspondences& inliers,
                                           const PtzPose& pose) {
-  // Deep copies: the current pyramid's buffers are reused by the next frames.
-  std::vector<cv::Mat> pyramid(pyramid_.size());
-  for (std::size_t i = 0; i < pyramid_.size(); ++i)
-    pyramid[i] = pyramid_[i].clone();
+  // A pyramid of its own (the current one's buffers are reused by the next frames), with derivatives.
+  std::vector<cv::Mat> pyramid;
+  BuildKltPyramid(gray, options_, &pyramid, true);
   SetAnchors(gray.clone(), std::move(pyramid), inliers, pose);
 }
 
@@ -78,6 +85,8 @@ void PointFollower::SetTracks(const Correspondences& inliers) {
   for (const Eigen::Vector2d& p : inliers.pixels)
     track_px_.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
   track_ids_ = inliers.ids;
+  track_strength_ = inliers.strength;
+  track_strength_.resize(track_ids_.size(), 0.0f);
 }
 
 namespace {
@@ -155,6 +164,7 @@ void PointFollower::Follow(const std::optional<PtzPose>& prediction, const Camer
     if (std::abs(std::log(s)) > options_.klt_max_anchor_scale) {
       anchor_px_.clear(); // far into a zoom: the detection's SIFT scales no longer fit; wait for the next
       anchor_ids_.clear();
+      anchor_strength_.clear();
     }
   }
   if (!anchor_px_.empty()) {
@@ -163,35 +173,41 @@ void PointFollower::Follow(const std::optional<PtzPose>& prediction, const Camer
     from_px_.resize(anchor_px_.size());
     for (std::size_t i = 0; i < anchor_px_.size(); ++i)
       from_px_[i] = warped != nullptr ? Apply(warp_, anchor_px_[i]) : anchor_px_[i];
-    FollowKlt(from, from_px_, anchor_ids_, prediction, intrinsics, out, &kept_);
+    FollowKlt(from, from_px_, anchor_ids_, anchor_strength_, prediction, intrinsics, out, &kept_);
     std::size_t n = 0;
     for (std::size_t i = 0; i < anchor_px_.size(); ++i) {
       if (!kept_[i])
         continue;
       anchor_found_.push_back(anchor_ids_[i]);
       anchor_px_[n] = anchor_px_[i];
+      anchor_strength_[n] = anchor_strength_[i];
       anchor_ids_[n++] = anchor_ids_[i];
     }
     anchor_px_.resize(n);
     anchor_ids_.resize(n);
+    anchor_strength_.resize(n);
   }
-  // Frame to frame only for the points the anchors did not give (LK is the costly part).
+  // Frame to frame only for the points the anchors did not give, and only while the anchors are few.
   std::sort(anchor_found_.begin(), anchor_found_.end());
   chain_px_.clear();
   chain_ids_.clear();
-  for (std::size_t i = 0; i < track_px_.size(); ++i) {
+  chain_strength_.clear();
+  const bool chain = 2 * static_cast<int>(anchor_found_.size()) < options_.max_klt_points;
+  for (std::size_t i = 0; chain && i < track_px_.size(); ++i) {
     if (!std::binary_search(anchor_found_.begin(), anchor_found_.end(), track_ids_[i])) {
       chain_px_.push_back(track_px_[i]);
       chain_ids_.push_back(track_ids_[i]);
+      chain_strength_.push_back(track_strength_[i]);
     }
   }
-  FollowKlt(prev_pyramid_, chain_px_, chain_ids_, prediction, intrinsics, out, &kept_);
+  FollowKlt(prev_pyramid_, chain_px_, chain_ids_, chain_strength_, prediction, intrinsics, out, &kept_);
 }
 
 void PointFollower::FollowKlt(const std::vector<cv::Mat>& from_pyramid,
                               const std::vector<cv::Point2f>& from_px, const std::vector<int>& ids,
-                              const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
-                              Correspondences* out, std::vector<char>* kept_mask) {
+                              const std::vector<float>& strength, const std::optional<PtzPose>& prediction,
+                              const CameraIntrinsics& intrinsics, Correspondences* out,
+                              std::vector<char>* kept_mask) {
   kept_mask->assign(from_px.size(), 0);
   if (from_pyramid.empty() || from_px.empty() || pyramid_.empty())
     return;
@@ -234,7 +250,7 @@ void PointFollower::FollowKlt(const std::vector<cv::Mat>& from_pyramid,
     out->pixels.push_back(p);
     out->rays.push_back(map_[static_cast<std::size_t>(ids[i])].ray_in_mount.cast<double>());
     out->ids.push_back(ids[i]);
-    out->strength.push_back(0.0f);
+    out->strength.push_back(strength[i]);
   }
 }
 

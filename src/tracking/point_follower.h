@@ -20,8 +20,10 @@
 
 namespace ptzmr::tracking_internal {
 
-// A pyramid as cv::buildOpticalFlowPyramid makes it (levels with derivatives) for this window.
-void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::vector<cv::Mat>* out);
+// A pyramid as cv::buildOpticalFlowPyramid makes it for this window, with each level's derivatives
+// (needed where LK follows FROM the pyramid) or without (a frame LK only follows into: 2.5x cheaper).
+void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::vector<cv::Mat>* out,
+                     bool with_derivatives = true);
 
 class PointFollower {
 public:
@@ -43,7 +45,9 @@ public:
   void SetTracks(const Correspondences& inliers);
 
   // Anchors, then chained points not among them, followed into the current frame (appended to *out).
-  // Anchors that fail are dropped for good; an anchor set older than klt_max_anchor_scale goes.
+  // Anchors that fail are dropped for good; an anchor set older than klt_max_anchor_scale goes. The
+  // chain is followed only while fewer than half of max_klt_points anchors are found (LK is the costly
+  // part, and a chained point drifts where an anchor does not).
   void Follow(const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
               Correspondences* out);
 
@@ -57,8 +61,9 @@ private:
   // Follows from_px (of from_pyramid; start guesses start_px in the current frame) into the current
   // pyramid; appends survivors to *out, marks them in kept_mask.
   void FollowKlt(const std::vector<cv::Mat>& from_pyramid, const std::vector<cv::Point2f>& from_px,
-                 const std::vector<int>& ids, const std::optional<PtzPose>& prediction,
-                 const CameraIntrinsics& intrinsics, Correspondences* out, std::vector<char>* kept_mask);
+                 const std::vector<int>& ids, const std::vector<float>& strength,
+                 const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
+                 Correspondences* out, std::vector<char>* kept_mask);
   // The anchor pyramid warped to the predicted pose (cached while the warp's linear part stays within
   // 1 %); nullptr when the anchor frame serves as it is.
   const std::vector<cv::Mat>* WarpedAnchors(const std::optional<PtzPose>& prediction,
@@ -76,15 +81,18 @@ private:
   PtzPose anchor_pose_;
   std::vector<cv::Point2f> anchor_px_;
   std::vector<int> anchor_ids_;
+  std::vector<float> anchor_strength_; // |SIFT response| of the detection (to keep the strongest)
   // Chain: the previous frame's inliers.
   std::vector<cv::Point2f> track_px_;
   std::vector<int> track_ids_;
+  std::vector<float> track_strength_;
 
   // Buffers reused per frame.
   std::vector<int> anchor_found_;
   std::vector<char> kept_;
   std::vector<cv::Point2f> from_px_, next_, back_, chain_px_;
   std::vector<int> chain_ids_;
+  std::vector<float> chain_strength_;
   std::vector<uchar> status_, back_status_;
   std::vector<float> error_;
 };

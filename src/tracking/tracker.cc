@@ -1,5 +1,6 @@
 #include "ptzmr/tracking/tracker.h"
 
+#include "detection_plan.h"
 #include "detection_worker.h"
 #include "frame_checks.h"
 #include "point_follower.h"
@@ -54,6 +55,11 @@ struct Tracker::Impl {
   long long frame_number = 0;                   // frames seen
   std::optional<double> last_frame_t_s;         // time of the last frame given to Track
   long long last_detection = -1000000;          // frame of the last detection (SIFT frame or job)
+  long long last_full_detection = -1000000;     // ... of the last full-frame one
+  // The followed points' empty margins at their best since the last detection (detection_plan.h).
+  tracking_internal::Margins coverage;
+  int rest_frames = 0;           // tracked frames in a row without motion
+  bool moved_since_full = false; // the camera moved since the last full-frame detection
 
   // KLT: anchors (the last detection's inliers, followed from their own frame) and the chain
   // (point_follower.h).
@@ -161,9 +167,10 @@ struct Tracker::Impl {
     return out;
   }
 
-  // Keeps the inliers of `current` (strongest first when by_strength): followed frame to frame next.
-  void SeedTracks(const Solve& s, bool by_strength) {
-    tracking_internal::KeepInliers(s.inlier_mask, by_strength, options.max_klt_points, &current);
+  // Keeps the inliers of `current` (spread over the frame, detection_plan.h): followed frame to frame
+  // next.
+  void SeedTracks(const Solve& s) {
+    tracking_internal::KeepSpread(s.inlier_mask, options.max_klt_points, frame_size, &current);
     follower.SetTracks(current);
   }
 
@@ -176,8 +183,10 @@ struct Tracker::Impl {
     if (options.deterministic ? !due : !worker->Ready())
       return;
     tracking_internal::DetectionResult r = worker->Take();
-    if (r.ok && r.gray.size() == frame_size)
+    if (r.ok && r.gray.size() == frame_size) {
+      coverage = tracking_internal::PointMargins(r.inliers.pixels, frame_size);
       follower.SetAnchors(std::move(r.gray), std::move(r.pyramid), r.inliers, r.pose);
+    }
   }
 
   // |ln f ratio| between pose and the last detection: LK's anchors are warped by it, and a fresh
@@ -187,15 +196,43 @@ struct Tracker::Impl {
            std::abs(std::log(pose.focal_px / detection_focal_px)) > options.klt_max_scale_change;
   }
 
-  // Hands this frame to the detection thread when a detection is due.
+  // Hands this frame to the detection thread when the followed points (`current`, this frame's
+  // inliers) need it (detection_plan.h): the whole frame when they are weak or on the safety schedule,
+  // the entering strips when a side's margin has grown, a re-anchoring after a zoom.
   void MaybeSubmitDetection(const cv::Mat& gray, const PtzPose& pose) {
+    using tracking_internal::DetectionKind;
+    const tracking_internal::Margins now = tracking_internal::PointMargins(current.pixels, frame_size);
+    coverage = tracking_internal::Min(coverage, now);
+    // At rest: the image moved less than kRestPx since the last tracked frame.
+    constexpr double kRestPx = 0.2;
+    const bool at_rest = last && std::abs(pose.pan_rad - last->pose.pan_rad) * pose.focal_px < kRestPx &&
+                         std::abs(pose.tilt_rad - last->pose.tilt_rad) * pose.focal_px < kRestPx &&
+                         std::abs(std::log(pose.focal_px / last->pose.focal_px)) * intrinsics.width < kRestPx;
+    rest_frames = at_rest ? rest_frames + 1 : 0;
+    moved_since_full = moved_since_full || !at_rest;
     if (!worker || worker->pending())
       return;
-    if (frame_number - last_detection < options.sift_every_frames &&
-        static_cast<int>(follower.num_tracks()) >= options.min_klt_points && !Zoomed(pose)) {
+    const bool weak = static_cast<int>(current.size()) < options.min_klt_points;
+    const bool safety = frame_number - last_full_detection >= options.sift_every_frames;
+    // Come to rest after a move: the points followed through it (re-anchored with the strips, warped
+    // across the zoom) are replaced by a fresh detection, so a still camera is posed on SIFT positions
+    // of its own view as per-frame SIFT would be, not on errors frozen while moving.
+    const bool settled = moved_since_full && rest_frames >= 3;
+    std::vector<cv::Rect> strips = tracking_internal::EnteringStrips(
+        now, coverage, frame_size, options.strip_trigger, static_cast<int>(options.gated.gate_radius_px));
+    if (!weak && !safety && !settled && strips.empty() && !Zoomed(pose))
       return;
-    }
+    double strip_area = 0.0;
+    for (const cv::Rect& r : strips)
+      strip_area += r.area();
     tracking_internal::DetectionJob job;
+    const bool full = weak || safety || settled || Zoomed(pose) || strips.empty() ||
+                      strip_area > options.max_strip_area * frame_size.area();
+    job.kind = full ? DetectionKind::kFull : DetectionKind::kStrips;
+    if (job.kind == DetectionKind::kStrips) {
+      job.strips = std::move(strips);
+      job.followed = current;
+    }
     job.frame = frame_number;
     job.gray = gray.clone();
     job.pose = pose;
@@ -203,6 +240,10 @@ struct Tracker::Impl {
     worker->Submit(std::move(job));
     job_frame = frame_number;
     last_detection = frame_number;
+    if (full) {
+      last_full_detection = frame_number;
+      moved_since_full = false;
+    }
     detection_focal_px = pose.focal_px;
   }
 
@@ -236,8 +277,11 @@ struct Tracker::Impl {
 
   // A tracked SIFT frame: its inliers become the anchor set and the points followed frame to frame.
   TrackerFrameResult SucceedSift(const Solve& s, const cv::Mat& gray, double t_s, bool relocalized) {
-    SeedTracks(s, true);
+    SeedTracks(s);
     detection_focal_px = s.pose.focal_px;
+    last_full_detection = frame_number;
+    moved_since_full = false;
+    coverage = tracking_internal::PointMargins(current.pixels, frame_size);
     if (options.use_klt) {
       follower.SetAnchorsFromCurrent(gray, current, s.pose);
       follower.EndFrame(true);
@@ -285,7 +329,7 @@ struct Tracker::Impl {
         follower.Follow(prediction, intrinsics, &current);
         const Solve s = SolvePose(prediction);
         if (s.ok) {
-          SeedTracks(s, false);
+          SeedTracks(s);
           MaybeSubmitDetection(gray, s.pose);
           follower.EndFrame(true);
           return Succeed(s, t_s, false, false);
@@ -387,6 +431,16 @@ TrackerMemory Tracker::Memory() const {
 
 double Tracker::DetectionThreadSeconds() const {
   return impl_->worker ? impl_->worker->busy_seconds() : 0.0;
+}
+
+TrackerDetections Tracker::Detections() const {
+  TrackerDetections out;
+  if (impl_->worker) {
+    const tracking_internal::DetectionCounts c = impl_->worker->counts();
+    out.full = c.full;
+    out.strips = c.strips;
+  }
+  return out;
 }
 
 } // namespace ptzmr

@@ -21,6 +21,8 @@ void TrackerOptions::Check() const {
   Require(klt_iterations >= 1, "tracker: KLT iterations must be positive");
   Require(klt_max_fb_error_px > 0, "tracker: KLT forward-backward error must be positive");
   Require(sift_every_frames >= 1, "tracker: SIFT every N frames needs N >= 1");
+  Require(strip_trigger > 0 && strip_trigger < 1, "tracker: strip trigger must be in (0, 1)");
+  Require(max_strip_area > 0 && max_strip_area <= 1, "tracker: max strip area must be in (0, 1]");
   Require(min_klt_points >= min_inliers && max_klt_points >= min_klt_points,
           "tracker: need min_inliers <= min_klt_points <= max_klt_points");
   Require(lost_after_frames >= 0, "tracker: lost-after frames must be >= 0");

@@ -2,6 +2,7 @@
 // built from views at their exact poses, a commanded move rendered at 640 × 360. Accuracy (aligned
 // errors, CONVENTIONS §6) against the issue's targets; recovery after a fully covered second; frames
 // of another size; bad input through the command line.
+#include "../../src/tracking/detection_plan.h" // tracker internals: where and when to detect
 #include "ptzmr/features/sift.h"
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/io/csv.h"
@@ -139,7 +140,7 @@ TEST(Tracker, DetectionThreadIsDeterministic) {
   for (int run = 0; run < 2; ++run) {
     Tracker tracker(s.map, s.camera, TrackerOptions{});
     runs.emplace_back();
-    for (std::size_t i = 0; i < 30; ++i) // detections submitted at frames 11 and 21, the first used at 21
+    for (std::size_t i = 0; i < s.frames.size(); ++i) // detections asked for while it pans and zooms
       runs.back().push_back(tracker.Track(s.frames[i], static_cast<double>(i) / kFps));
     EXPECT_GT(tracker.DetectionThreadSeconds(), 0.0);
   }
@@ -152,6 +153,96 @@ TEST(Tracker, DetectionThreadIsDeterministic) {
     sift_frames += runs[0][i].sift_frame ? 1 : 0;
   }
   EXPECT_EQ(sift_frames, 1); // the first frame (relocalisation); the rest on the detection thread
+}
+
+// Detect when needed: a still camera asks for no detection after its first frame (the old schedule
+// detected every 10 frames).
+TEST(Tracker, StillCameraAsksForNoDetection) {
+  const Scene& s = GetScene();
+  const PtzPose still = PtzPose::FromDegrees(-0.3, -5.6, 638.0);
+  const cv::Mat frame = RenderView(s.panorama, still, s.camera);
+  Tracker tracker(s.map, s.camera, TrackerOptions{});
+  for (int i = 0; i < 40; ++i)
+    ASSERT_EQ(tracker.Track(frame, i / kFps).status, PoseStatus::kTracked) << i;
+  EXPECT_EQ(tracker.Detections().full, 0);
+  EXPECT_EQ(tracker.Detections().strips, 0);
+}
+
+// Detect only where needed: a steady pan brings new content in on one side; it is detected on that
+// strip only, never on the whole frame, at the issue's accuracy.
+TEST(Tracker, PanIsDetectedOnTheEnteringStripOnly) {
+  const Scene& s = GetScene();
+  std::vector<PtzPose> truth;
+  std::vector<TrackerFrameResult> results;
+  Tracker tracker(s.map, s.camera, TrackerOptions{});
+  for (int i = 0; i < 48; ++i) { // 0.5 deg (5.2 px) per frame: 40 % of the width in all
+    truth.push_back(PtzPose::FromDegrees(-20.0 + 0.5 * i, -6.0, 600.0));
+    results.push_back(tracker.Track(RenderView(s.panorama, truth.back(), s.camera), i / kFps));
+    ASSERT_EQ(results.back().status, PoseStatus::kTracked) << i << " " << results.back().note;
+  }
+  EXPECT_EQ(tracker.Detections().full, 0);
+  EXPECT_GE(tracker.Detections().strips, 2);
+  ExpectIssueTargets(Evaluate(results, truth));
+}
+
+// SIFT on a strip reports frame pixels, and away from the strip's cut side the keypoints are those of
+// the whole frame.
+TEST(DetectionPlan, StripKeypointsAreThoseOfTheWholeFrame) {
+  const Scene& s = GetScene();
+  cv::Mat gray;
+  cv::cvtColor(s.frames[0], gray, cv::COLOR_BGR2GRAY);
+  SiftDetector detector(SiftOptions{});
+  const FeatureSet whole = detector.Detect(gray);
+  const cv::Rect strip(kWidth - 160, 0, 160, kHeight); // the crop starts at x = 432, a multiple of 16
+  const FeatureSet part = tracking_internal::DetectRegions(detector, gray, {strip}, 48);
+  ASSERT_GT(part.size(), 20u);
+  int same = 0;
+  for (const cv::KeyPoint& k : part.keypoints) {
+    EXPECT_GE(k.pt.x, strip.x);
+    double best = 1e9;
+    for (const cv::KeyPoint& w : whole.keypoints)
+      best = std::min(best, static_cast<double>(cv::norm(w.pt - k.pt)));
+    same += best < 0.01 ? 1 : 0;
+  }
+  std::printf("%d of %zu strip keypoints within 0.01 px of a whole-frame one\n", same, part.size());
+  EXPECT_GE(same, static_cast<int>(0.9 * static_cast<double>(part.size())));
+}
+
+TEST(DetectionPlan, MarginsAndEnteringStrips) {
+  using tracking_internal::Margins;
+  const cv::Size size(640, 360);
+  std::vector<Eigen::Vector2d> px;
+  for (int i = 0; i < 50; ++i)
+    px.emplace_back(100.0 + 8.0 * i, 20.0 + 6.0 * i); // x in [100, 492], y in [20, 314]
+  const Margins m = tracking_internal::PointMargins(px, size);
+  EXPECT_NEAR(m.left, 116.0, 1e-9); // the third point from each side
+  EXPECT_NEAR(m.right, 639.0 - 476.0, 1e-9);
+  EXPECT_NEAR(m.top, 32.0, 1e-9);
+  EXPECT_NEAR(m.bottom, 359.0 - 302.0, 1e-9);
+  // Only the right margin grew by more than 8 % of the width: one strip there, 20 px into the points.
+  Margins baseline = m;
+  baseline.right = m.right - 60.0;
+  const std::vector<cv::Rect> strips = tracking_internal::EnteringStrips(m, baseline, size, 0.08, 20);
+  ASSERT_EQ(strips.size(), 1u);
+  EXPECT_EQ(strips[0], cv::Rect(640 - 163 - 20, 0, 163 + 20, 360));
+  EXPECT_TRUE(tracking_internal::EnteringStrips(m, m, size, 0.08, 20).empty());
+}
+
+TEST(DetectionPlan, KeptPointsAreSpreadOverTheFrame) {
+  tracking_internal::Correspondences c;
+  for (int i = 0; i < 100; ++i) { // strong points crowded top left, weak ones spread along the bottom
+    const bool crowd = i < 80;
+    c.pixels.emplace_back(crowd ? 10.0 + 0.5 * i : 8.0 * (i - 80) * 4.0, crowd ? 10.0 : 350.0);
+    c.rays.emplace_back(0.0, 0.0, 1.0);
+    c.ids.push_back(i);
+    c.strength.push_back(crowd ? 10.0f : 1.0f);
+  }
+  tracking_internal::KeepSpread(std::vector<char>(100, 1), 30, cv::Size(640, 360), &c);
+  ASSERT_EQ(c.size(), 30u);
+  int bottom = 0;
+  for (const Eigen::Vector2d& p : c.pixels)
+    bottom += p.y() > 300.0 ? 1 : 0;
+  EXPECT_GE(bottom, 8); // every bottom cell is taken before the crowded cell's second point
 }
 
 // A zoom of 1.5x in 40 frames while panning: the anchors are followed through it (their frame warped to

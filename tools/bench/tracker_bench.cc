@@ -64,6 +64,7 @@ struct Row {
   double later_cpu_ms = 0;  // mean tracker thread CPU time per frame after the first (relocalisation)
   double first_cpu_ms = 0;  // the first frame's
   int sift_frames = -1;     // SIFT frames on the tracker thread (-1: not counted)
+  TrackerDetections detections;
   std::vector<PtzPose> poses;
   std::vector<bool> ok;
 };
@@ -119,6 +120,21 @@ int main(int argc, char** argv) {
   app.add_option("--panorama", panorama_path, "Equirectangular panorama (default: built-in scene)");
   int sift_every = TrackerOptions{}.sift_every_frames, detection_lag = TrackerOptions{}.detection_lag_frames;
   int long_frames = 3000;
+  unsigned seed = 9;
+  int max_points = TrackerOptions{}.max_klt_points;
+  app.add_option("--max-points", max_points, "ptzmr's followed points at most")->capture_default_str();
+  double strip_trigger = TrackerOptions{}.strip_trigger, max_strip_area = TrackerOptions{}.max_strip_area;
+  bool forward_backward = TrackerOptions{}.klt_forward_backward;
+  app.add_option("--strip-trigger", strip_trigger,
+                 "Margin growth (fraction of the frame) that asks for a strip detection")
+      ->capture_default_str();
+  app.add_option("--max-strip-area", max_strip_area,
+                 "Strips covering more of the frame than this are a full-frame detection")
+      ->capture_default_str();
+  app.add_option("--forward-backward", forward_backward, "ptzmr's KLT forward-backward check")
+      ->capture_default_str();
+  app.add_option("--seed", seed, "Seed of the random command schedule (the sequence's moves)")
+      ->capture_default_str();
   double detection_scale = TrackerOptions{}.sift.detection_scale;
   bool baselines = true, sweep = false;
   std::string dump_path;
@@ -174,7 +190,7 @@ int main(int argc, char** argv) {
   law.tilt_max_deg = 2;
   law.focal_min_px = 1100 * scale;
   law.focal_max_px = 2000 * scale;
-  const CommandedMotion motion(law, MakeCommandSchedule(law, frames / 25.0, 9));
+  const CommandedMotion motion(law, MakeCommandSchedule(law, frames / 25.0, seed));
   std::vector<PtzPose> truth;
   const std::filesystem::path video = std::filesystem::temp_directory_path() / "ptzmr_tracker_bench.avi";
   {
@@ -249,9 +265,9 @@ int main(int argc, char** argv) {
     bool fb = true;
   };
   std::vector<Variant> variants = {
-      {"ptzmr (KLT + detection thread)", true, true},
+      {"ptzmr (KLT + detection thread)", true, true, 15, max_points, 30, forward_backward},
       {"(a) per-frame SIFT (paper's method)", false, false}, // row 1: the ratios' reference
-      {"ptzmr, detection on one thread", true, false},
+      {"ptzmr, detection on one thread", true, false, 15, 300, 30, forward_backward},
   };
   if (sweep) {
     variants.push_back({"  window 21", true, true, 21, 300, 30, true});
@@ -273,6 +289,8 @@ int main(int argc, char** argv) {
     o.use_klt = v.klt;
     o.detection_thread = v.thread;
     o.sift_every_frames = sift_every;
+    o.strip_trigger = strip_trigger;
+    o.max_strip_area = max_strip_area;
     if (v.klt)
       o.sift.detection_scale = detection_scale;
     o.detection_lag_frames = detection_lag;
@@ -300,6 +318,7 @@ int main(int argc, char** argv) {
     row.ms = 1e3 * Since(t0);
     row.cpu_ms = 1e3 * (ThreadCpuSeconds() - cpu0);
     row.detect_ms = 1e3 * t.DetectionThreadSeconds();
+    row.detections = t.Detections();
     row.median_cpu_ms = Quantile(frame_cpu, 0.5);
     row.p95_cpu_ms = Quantile(frame_cpu, 0.95);
     row.max_cpu_ms = *std::max_element(frame_cpu.begin(), frame_cpu.end());
@@ -309,10 +328,12 @@ int main(int argc, char** argv) {
                                             : 0.0;
     if (!dump_path.empty()) {
       std::ofstream dump(dump_path + "." + std::to_string(&v - variants.data()) + ".csv");
-      dump << "frame,sift,tracked,cpu_ms,true_focal_px,dpan_deg,dtilt_deg,dfocal_pct\n";
+      dump << "frame,sift,tracked,cpu_ms,true_pan_deg,true_tilt_deg,true_focal_px,dpan_deg,dtilt_deg,dfocal_"
+              "pct\n";
       for (std::size_t i = 0; i < row.poses.size(); ++i) {
         dump << i << ',' << (sift_flags[i] ? 1 : 0) << ',' << (row.ok[i] ? 1 : 0) << ',' << frame_cpu[i]
-             << ',' << truth[i].focal_px << ',' << WrapDeg(row.poses[i].pan_deg() - truth[i].pan_deg()) << ','
+             << ',' << truth[i].pan_deg() << ',' << truth[i].tilt_deg() << ',' << truth[i].focal_px << ','
+             << WrapDeg(row.poses[i].pan_deg() - truth[i].pan_deg()) << ','
              << row.poses[i].tilt_deg() - truth[i].tilt_deg() << ','
              << 100 * (row.poses[i].focal_px / truth[i].focal_px - 1) << '\n';
       }
@@ -390,10 +411,10 @@ int main(int argc, char** argv) {
   std::printf(
       "\n%d frames %dx%d (decode %.2f ms/frame, MJPG, reported separately); load average at start: %s\n",
       frames, width, height, decode_ms, load_average.c_str());
-  std::printf("%-36s %9s %9s %8s %9s %8s %8s %8s %9s %10s %11s %11s %11s %11s %10s %8s %8s\n", "method",
-              "ms/frame", "frames/s", "vs (a)", "cpu ms/f", "med cpu", "p95 cpu", "max cpu", "det ms/f",
-              "cpu vs (a)", "pan med°", "pan p95°", "tilt med°", "tilt p95°", "focal med%", "tracked",
-              "SIFT fr.");
+  std::printf("%-36s %9s %9s %8s %9s %8s %8s %8s %9s %10s %9s %9s %8s %11s %11s %11s %11s %10s %8s %8s\n",
+              "method", "ms/frame", "frames/s", "vs (a)", "cpu ms/f", "med cpu", "p95 cpu", "max cpu",
+              "det ms/f", "cpu vs (a)", "total/f", "1 core/s", "vs (a)", "pan med°", "pan p95°", "tilt med°",
+              "tilt p95°", "focal med%", "tracked", "SIFT fr.");
   const double n_images = static_cast<double>(images.size());
   const double a_ms = rows[1].ms / n_images;
   const double a_cpu = rows[1].cpu_ms / n_images;
@@ -412,30 +433,38 @@ int main(int argc, char** argv) {
     for (double& d : dpan)
       d = std::abs(d - offset);
     const double ms = r.ms / n_images;
-    std::printf(
-        "%-36s %9.2f %9.1f %7.1fx %9.2f %8.2f %8.2f %8.2f %9.2f %9.1fx %11.5f %11.5f %11.5f %11.5f %10.4f "
-        "%7.1f%% %8d\n",
-        r.name.c_str(), ms, 1e3 / ms, a_ms / ms, r.cpu_ms / n_images, r.median_cpu_ms, r.p95_cpu_ms,
-        r.max_cpu_ms, r.detect_ms / n_images, a_cpu / (std::max(r.cpu_ms, r.detect_ms) / n_images),
-        Quantile(dpan, 0.5), Quantile(dpan, 0.95), Quantile(dtilt, 0.5), Quantile(dtilt, 0.95),
-        Quantile(dfocal, 0.5), 100.0 * ok / static_cast<double>(r.poses.size()), r.sift_frames);
+    const double total = (r.cpu_ms + r.detect_ms) / n_images; // both threads: the one-core cost
+    std::printf("%-36s %9.2f %9.1f %7.1fx %9.2f %8.2f %8.2f %8.2f %9.2f %9.1fx %9.2f %9.1f %7.1fx %11.5f "
+                "%11.5f %11.5f "
+                "%11.5f %10.4f %7.1f%% %8d\n",
+                r.name.c_str(), ms, 1e3 / ms, a_ms / ms, r.cpu_ms / n_images, r.median_cpu_ms, r.p95_cpu_ms,
+                r.max_cpu_ms, r.detect_ms / n_images, a_cpu / (std::max(r.cpu_ms, r.detect_ms) / n_images),
+                total, 1e3 / total, a_cpu / total, Quantile(dpan, 0.5), Quantile(dpan, 0.95),
+                Quantile(dtilt, 0.5), Quantile(dtilt, 0.95), Quantile(dfocal, 0.5),
+                100.0 * ok / static_cast<double>(r.poses.size()), r.sift_frames);
   }
   for (const Row& r : rows) {
     if (r.detect_ms <= 0.0)
       continue;
     const double det = r.detect_ms / n_images, tracker = r.later_cpu_ms;
+    const double total_later = (r.cpu_ms - r.first_cpu_ms + r.detect_ms) / (n_images - 1);
     std::printf("%s: tracker thread %.2f ms/frame mean after the first frame (the first, relocalisation "
-                "against the whole map: %.1f ms); detection thread %.2f ms/frame: at the tracker thread's "
-                "%.0f frames/s it needs %.0f %% of a second core\n",
-                r.name.c_str(), tracker, r.first_cpu_ms, det, 1e3 / std::max(tracker, 1e-3),
-                100.0 * det / std::max(tracker, 1e-3));
+                "against the whole map: %.1f ms); detection thread %.2f ms/frame (jobs: %d full frame, %d "
+                "strips): at the tracker thread's %.0f frames/s it needs %.0f %% of a "
+                "second core; both threads %.2f ms/frame after the first frame (one core: %.0f frames/s, "
+                "%.1fx (a))\n",
+                r.name.c_str(), tracker, r.first_cpu_ms, det, r.detections.full, r.detections.strips,
+                1e3 / std::max(tracker, 1e-3), 100.0 * det / std::max(tracker, 1e-3), total_later,
+                1e3 / total_later, a_cpu / total_later);
   }
   std::printf(
       "ms/frame: wall time of the run per frame (decode excluded; ptzmr waits for a detection due "
       "at its frame, so this is the file-mode rate); cpu ms/f: the tracker thread's mean CPU time per "
       "frame (med, p95, max cpu: of the median, 95th-percentile and slowest frame); det "
       "ms/f: the detection thread's; cpu vs (a): (a)'s CPU time over the busier thread's (the rate "
-      "with two free cores, whatever the load); SIFT fr.: SIFT frames on the tracker thread\n");
+      "with two free cores, whatever the load); total/f: both threads' CPU per frame, the first frame "
+      "included (the cost on one core), 1 core/s: its rate, vs (a): (a)'s CPU over it; SIFT fr.: SIFT "
+      "frames on the tracker thread\n");
 
   // Memory over a long run: the sequence forth and back, repeated (continuous motion), RSS before/after.
   if (long_frames > 0) {

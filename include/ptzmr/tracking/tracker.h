@@ -5,25 +5,29 @@
 //  1. predict the pose: the motion model from the commands (motion_model.h) anchored at the last
 //     tracked pose; without commands, constant velocity from the last two tracked poses;
 //  2. KLT frames (the fast path): the last detection's inliers (the anchor set), each carrying its
-//     key-ray, are followed with pyramidal Lucas–Kanade from THEIR OWN frame straight into this one (no
-//     frame-to-frame chain, so no drift; once the view has zoomed or turned, the anchor frame is first
-//     warped to the predicted pose by the rotation-and-zoom homography, as LK follows translation only), and
-//     the previous frame's other inliers frame to frame (point_follower.h); forward–backward checked, started
-//     at the key-ray's projection at the predicted pose. The pose is solved from these pixel ↔ key-ray pairs,
-//     i.e. against the map every frame, so it cannot drift far;
-//  3. detections: SIFT on a frame, key-rays visible from its pose plus a margin, spatially gated
-//     ratio-test matching, RANSAC. On a schedule (sift_every_frames), when the followed points thin
-//     out, or after a zoom of klt_max_scale_change, they run on the detection thread (the second core;
-//     detection_worker.h): its inliers become the next anchor set. SIFT frames on the tracker's thread
-//     only when nothing else can pose the frame (nothing followed, or the followed points give no
-//     pose: the first frame, after a bad frame or a gap, when lost), or without the detection thread;
-//     their inliers become the anchor set too;
+//     key-ray, are followed with pyramidal Lucas–Kanade from THEIR OWN frame straight into this one
+//     (no frame-to-frame chain, so no drift; once the view has zoomed or turned, the anchor frame is
+//     first warped to the predicted pose by the rotation-and-zoom homography, as LK follows
+//     translation only); while the anchors are few, the previous frame's other inliers frame to frame
+//     (point_follower.h). Each is started at its key-ray's projection at the predicted pose. The pose
+//     is solved from these pixel ↔ key-ray pairs, i.e. against the map every frame, so it cannot
+//     drift far;
+//  3. detections: SIFT, key-rays visible from the frame's pose plus a margin, spatially gated
+//     ratio-test matching, RANSAC. When needed (src/tracking/detection_plan.h): on the whole frame
+//     when the followed points thin out, after a zoom of klt_max_scale_change, when the camera comes
+//     to rest after a move, or on a long safety schedule (sift_every_frames); on the entering strips
+//     only when new content comes into view (panning, zooming out). They run on the detection thread
+//     (the second core; detection_worker.h); its inliers become the next anchor set (a strip
+//     detection's together with the followed points re-anchored in its frame). SIFT frames on the
+//     tracker's thread only when nothing else can pose the frame (nothing followed, or the followed
+//     points give no pose: the first frame, after a bad frame or a gap, when lost), or without the
+//     detection thread; their inliers become the anchor set too;
 //  4. solve: two-point RANSAC and LM refinement (estimators layer, EstimatePtzPose);
 //  5. status (CONVENTIONS §4): `tracked` when the solve has at least min_inliers inliers; otherwise
 //     `predicted` (the prediction) for up to lost_after_frames frames, then `lost`. While lost, with
 //     no pose yet, or after a gap in time (klt_max_gap_s), SIFT frames match against the whole map
-//     (vocabulary_index.h: a coarse vocabulary on the map's 8-bit descriptors, ≈ 7 bytes per key-ray) with no
-//     prior: relocalisation.
+//     (vocabulary_index.h: a coarse vocabulary on the map's 8-bit descriptors, ≈ 7 bytes per
+//     key-ray) with no prior: relocalisation.
 // Determinism: with `deterministic` (the default) a detection submitted at frame k is used exactly at
 // frame k + detection_lag_frames (the tracker waits for it if needed), so a file gives the same poses
 // on every run whatever the load; without it, at the first frame it is ready (live streams).
@@ -66,9 +70,12 @@ struct TrackerOptions {
   bool use_klt = true;
   int klt_window_px = 15;
   int klt_levels = 3;
-  int klt_iterations = 30;          // LK iterations per level (stop earlier at 0.01 px steps)
-  bool klt_forward_backward = true; // follow back and drop points that do not return
-  double klt_max_fb_error_px = 0.5; // forward–backward consistency
+  int klt_iterations = 30; // LK iterations per level (stop earlier at 0.01 px steps)
+  // Follow back and drop points that do not return (klt_max_fb_error_px). Off by default: RANSAC
+  // against the key-rays rejects what it would, and it doubles LK's cost (ptzmr_tracker_bench
+  // --forward-backward 1 measures it).
+  bool klt_forward_backward = false;
+  double klt_max_fb_error_px = 0.5;
   // LK follows translation only: across a zoom or turn the anchor frame is warped to the predicted
   // pose (point_follower.h). A detection is asked of the detection thread once the focal length has
   // changed by klt_max_scale_change (|ln f ratio|) since the anchors' frame; anchors go beyond
@@ -80,16 +87,23 @@ struct TrackerOptions {
   // repetitive scene can lock onto a consistent but wrong shift. The next frame is then a SIFT frame
   // relocalised against the whole map (a gate around the stale pose could lock one period off too).
   double klt_max_gap_s = 0.5;
-  int sift_every_frames = 10; // a detection at least this often
-  int min_klt_points = 40;    // fewer points followed → detection now
-  int max_klt_points = 300;   // the strongest inliers kept for following
+  // Detections when needed, where needed (src/tracking/detection_plan.h): a full-frame detection when
+  // fewer than min_klt_points are followed, or at least every sift_every_frames (a safety schedule);
+  // SIFT on a side's strip only once that side's margin without followed points has grown by
+  // strip_trigger of the frame's size (new content entering while panning or zooming out), the whole
+  // frame instead when the strips would cover more than max_strip_area of it.
+  int sift_every_frames = 50;
+  int min_klt_points = 40;
+  int max_klt_points = 300; // inliers kept for following (spread over the frame, strongest first)
+  double strip_trigger = 0.08;
+  double max_strip_area = 0.5;
 
   // Detection on a second thread: SIFT of frame k runs there while the tracker follows frames k+1, ...
-  // with KLT; its matches are followed from frame k into frame k + detection_lag_frames and added to the
-  // followed points. deterministic: the result is taken exactly at that frame (waiting for it if
-  // needed), so a file gives the same poses on every run; otherwise at the first frame after k where it
-  // is ready (live streams). detection_thread = false: detections are SIFT frames on the tracker's
-  // thread.
+  // with KLT; its matches are followed from frame k into frame k + detection_lag_frames and added to
+  // the followed points. deterministic: the result is taken exactly at that frame (waiting for it if
+  // needed), so a file gives the same poses on every run; otherwise at the first frame after k where
+  // it is ready (live streams). detection_thread = false: detections are SIFT frames on the tracker's
+  // thread (whole frames only).
   bool detection_thread = true;
   int detection_lag_frames = 10;
   bool deterministic = true;
@@ -119,6 +133,12 @@ struct TrackerFrameResult {
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero(); // of (pan_rad, tilt_rad, focal_px)
   double seconds = 0.0;                                 // tracking time of this frame (decode excluded)
   std::string note; // why a frame was not tracked ("black frame", "too few matches", ...)
+};
+
+// Detection jobs given to the detection thread, by kind (detection_plan.h).
+struct TrackerDetections {
+  int full = 0;   // SIFT on the whole frame
+  int strips = 0; // SIFT on the entering strips only
 };
 
 // Memory the tracker holds beyond the map.
@@ -158,6 +178,7 @@ public:
   TrackerMemory Memory() const;
   // CPU seconds the detection thread has spent detecting (0 without it).
   double DetectionThreadSeconds() const;
+  TrackerDetections Detections() const;
 
 private:
   struct Impl;
