@@ -216,15 +216,16 @@ public:
     for (std::size_t j = 0; j < references_.size(); ++j) {
       const Level& r = references_[j][k];
       const Warp warp(pose, Scaled(reference_poses_[j], r.scale), t.intrinsics);
-      for (int y = 1; y + 1 < h; ++y) {
+      const int b = options_.border_px;
+      for (int y = b; y + b < h; ++y) {
         const float* row = t.image.ptr<float>(y);
-        for (int x = 1; x + 1 < w; ++x) {
+        for (int x = b; x + b < w; ++x) {
           Eigen::Vector2d u;
           Eigen::Matrix<double, 2, 3> d_u;
           if (!warp.Apply(x, y, &u, nullptr))
             continue;
           Eigen::Vector3d v;
-          if (u.x() < 1.0 || u.y() < 1.0 || u.x() > r.image.cols - 2.0 || u.y() > r.image.rows - 2.0 ||
+          if (u.x() < b || u.y() < b || u.x() > r.image.cols - 1.0 - b || u.y() > r.image.rows - 1.0 - b ||
               !Bilinear3(r.image, u.x(), u.y(), &v))
             continue;
           warp.Apply(x, y, &u, &d_u);
@@ -328,6 +329,59 @@ std::string Fixed(double value, int digits) {
   return buffer;
 }
 
+// The target's own information Λ (pixel units) over its pixels (where `mask` is set, or all but the
+// border), less the share of its sensor noise, clamped positive semi-definite; and what follows from
+// it with residual scale `noise`.
+struct Texture {
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+  double isotropy = 0.0;
+  Eigen::Vector3d std_px = Eigen::Vector3d::Zero();
+};
+Texture TargetTexture(const Level& t, const PtzPose& pose, const CameraIntrinsics& intrinsics,
+                      const std::vector<char>* mask, int border, double gradient_noise, double noise) {
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero(), noise_information = Eigen::Matrix3d::Zero();
+  const Eigen::Matrix3d mount_from_cam = MountFromCam(pose.pan_rad, pose.tilt_rad);
+  for (int y = border; y + border < t.image.rows; ++y) {
+    for (int x = border; x + border < t.image.cols; ++x) {
+      if (mask != nullptr && !(*mask)[static_cast<std::size_t>(y * t.image.cols + x)])
+        continue;
+      const float* px = t.image.ptr<float>(y) + 3 * x;
+      const Eigen::Vector3d ray = mount_from_cam * Eigen::Vector3d((x - intrinsics.cx) / pose.focal_px,
+                                                                   (y - intrinsics.cy) / pose.focal_px, 1.0);
+      Eigen::Vector2d pixel;
+      Eigen::Matrix<double, 2, 3> d_pixel;
+      if (PixelOfRay(ray, pose, intrinsics, &pixel, &d_pixel)) {
+        const Eigen::Vector3d j = d_pixel.transpose() * Eigen::Vector2d(px[1], px[2]);
+        information += j * j.transpose();
+        noise_information += d_pixel.transpose() * d_pixel;
+      }
+    }
+  }
+  const Eigen::Matrix3d unit_inverse = PixelUnits(pose, intrinsics).cwiseInverse().asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(
+      unit_inverse * (information - gradient_noise * noise_information) * unit_inverse);
+  const Eigen::Vector3d lambda = eigen.eigenvalues().cwiseMax(0.0);
+  Texture texture;
+  texture.information = eigen.eigenvectors() * lambda.asDiagonal() * eigen.eigenvectors().transpose();
+  texture.isotropy = lambda[2] > 0.0 ? lambda[0] / lambda[2] : 0.0;
+  if (lambda[0] > 1e-12 * std::max(lambda[2], 1e-300)) {
+    const Eigen::Matrix3d covariance = noise * noise * texture.information.inverse();
+    texture.std_px = covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+  } else {
+    texture.std_px = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  }
+  return texture;
+}
+
+bool NoTexture(const Texture& texture, const PhotometricAlignOptions& options, std::string* reason) {
+  const double weakest = texture.std_px.maxCoeff();
+  if (texture.isotropy >= options.min_isotropy && weakest <= options.max_std_px)
+    return false;
+  *reason = "no texture to align (information isotropy " + Fixed(texture.isotropy, 4) +
+            ", weakest direction sigma " + (std::isfinite(weakest) ? Fixed(weakest, 3) : "inf") + " px)";
+  return true;
+}
+
 } // namespace
 
 void PhotometricAlignOptions::Check() const {
@@ -343,6 +397,7 @@ void PhotometricAlignOptions::Check() const {
   Require(min_isotropy >= 0.0 && min_isotropy <= 1.0, "photometric alignment: min_isotropy in [0, 1]");
   Require(max_std_px > 0.0 && start_offset_px >= 0.0 && max_start_spread_px > 0.0,
           "photometric alignment: max_std_px, max_start_spread_px must be positive");
+  Require(border_px >= 1 && border_px <= 16, "photometric alignment: border_px must be 1..16");
   Require(num_threads >= 0, "photometric alignment: num_threads must not be negative");
 }
 
@@ -387,6 +442,18 @@ PhotometricAlignResult AlignPhotometric(const cv::Mat& target, const PtzPose& pr
     return result;
   }
   const std::vector<Level> target_levels = BuildPyramid(target, intrinsics, options);
+  // A target without texture of its own (a wall, a clear sky) is left out before any alignment.
+  const double gradient_noise =
+      GradientNoiseVariance(GreyFloat(target), options.blur_sigma_px, &result.image_noise);
+  const double expected_noise = std::max(std::sqrt(2.0) * result.image_noise, options.min_noise_level);
+  {
+    const Texture texture = TargetTexture(target_levels[0], prior, intrinsics, nullptr, options.border_px,
+                                          gradient_noise, expected_noise);
+    result.information = texture.information, result.isotropy = texture.isotropy;
+    result.std_px = texture.std_px;
+    if (NoTexture(texture, options, &result.reason))
+      return result;
+  }
   std::vector<std::vector<Level>> reference_levels;
   std::vector<PtzPose> reference_poses;
   for (const PhotometricReference& r : references) {
@@ -413,55 +480,28 @@ PhotometricAlignResult AlignPhotometric(const cv::Mat& target, const PtzPose& pr
     count[p] += 1.0;
   }
   double n = 0, st = 0, ss = 0, stt = 0, sss = 0, sts = 0;
-  Eigen::Matrix3d information = Eigen::Matrix3d::Zero(), noise_information = Eigen::Matrix3d::Zero();
   for (std::size_t p = 0; p < seen.size(); ++p) {
     if (!seen[p])
       continue;
-    const int x = static_cast<int>(p) % w, y = static_cast<int>(p) / w;
-    const float* px = t.image.ptr<float>(y) + 3 * x;
-    const double tv = px[0], sv = synthesised[p] / count[p];
+    const double tv = t.image.ptr<float>(static_cast<int>(p) / w)[3 * (static_cast<int>(p) % w)];
+    const double sv = synthesised[p] / count[p];
     n += 1, st += tv, ss += sv, stt += tv * tv, sss += sv * sv, sts += tv * sv;
-    const Eigen::Vector3d ray =
-        MountFromCam(a.pose.pan_rad, a.pose.tilt_rad) *
-        Eigen::Vector3d((x - intrinsics.cx) / a.pose.focal_px, (y - intrinsics.cy) / a.pose.focal_px, 1.0);
-    Eigen::Vector2d pixel;
-    Eigen::Matrix<double, 2, 3> d_pixel;
-    if (PixelOfRay(ray, a.pose, intrinsics, &pixel, &d_pixel)) {
-      const Eigen::Vector3d j = d_pixel.transpose() * Eigen::Vector2d(px[1], px[2]);
-      information += j * j.transpose();
-      noise_information += d_pixel.transpose() * d_pixel;
-    }
   }
-  result.overlap = n / static_cast<double>((t.image.cols - 2) * (t.image.rows - 2));
+  const int border = options.border_px;
+  result.overlap = n / static_cast<double>((t.image.cols - 2 * border) * (t.image.rows - 2 * border));
   const double var_t = stt - st * st / std::max(n, 1.0), var_s = sss - ss * ss / std::max(n, 1.0);
   result.correlation = var_t > 1e-9 && var_s > 1e-9 ? (sts - st * ss / n) / std::sqrt(var_t * var_s) : 0.0;
-  const Eigen::Vector3d units = PixelUnits(a.pose, intrinsics);
-  const Eigen::Matrix3d unit_inverse = units.cwiseInverse().asDiagonal();
-  // The texture's share: the noise's expected share subtracted, the rest clamped to be positive
-  // semi-definite.
-  const double gradient_noise =
-      GradientNoiseVariance(GreyFloat(target), options.blur_sigma_px, &result.image_noise);
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(
-      unit_inverse * (information - gradient_noise * noise_information) * unit_inverse);
-  const Eigen::Vector3d lambda = eigen.eigenvalues().cwiseMax(0.0);
-  result.information = eigen.eigenvectors() * lambda.asDiagonal() * eigen.eigenvectors().transpose();
-  const double lambda_max = lambda[2], lambda_min = lambda[0];
-  result.isotropy = lambda_max > 0.0 ? std::max(lambda_min, 0.0) / lambda_max : 0.0;
+  // The texture where the target overlaps the posed views.
+  const Texture texture = TargetTexture(t, a.pose, intrinsics, &seen, border, gradient_noise, a.noise);
+  result.information = texture.information, result.isotropy = texture.isotropy;
+  result.std_px = texture.std_px;
   const double inf = std::numeric_limits<double>::infinity();
-  if (lambda_min > 1e-12 * std::max(lambda_max, 1e-300)) {
-    const Eigen::Matrix3d covariance = a.noise * a.noise * result.information.inverse();
-    result.std_px = covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
-  } else {
-    result.std_px = Eigen::Vector3d::Constant(inf);
-  }
+  const Eigen::Vector3d units = PixelUnits(a.pose, intrinsics);
 
-  const double weakest_std = result.std_px.maxCoeff();
   if (result.overlap < options.min_overlap) {
     result.reason = "overlaps the posed views on " + Fixed(100.0 * result.overlap, 0) + " % of its pixels";
-  } else if (result.isotropy < options.min_isotropy || weakest_std > options.max_std_px) {
-    result.reason = "no texture to align (information isotropy " + Fixed(result.isotropy, 4) +
-                    ", weakest direction sigma " +
-                    (std::isfinite(weakest_std) ? Fixed(weakest_std, 3) : "inf") + " px)";
+  } else if (NoTexture(texture, options, &result.reason)) {
+    // the reason is set
   } else if (!a.converged) {
     result.reason = "the alignment did not converge";
   } else if (result.correlation < options.min_correlation) {

@@ -33,9 +33,12 @@
 namespace ptzmr {
 
 struct PhotometricAlignOptions {
-  int min_level_width = 40;          // coarsest pyramid level at least this wide
-  int max_iterations = 30;           // Gauss–Newton steps per level
-  double blur_sigma_px = 1.0;        // Gaussian smoothing of the finest level (noise in the gradients)
+  int min_level_width = 40;   // coarsest pyramid level at least this wide
+  int max_iterations = 30;    // Gauss–Newton steps per level
+  double blur_sigma_px = 1.0; // Gaussian smoothing of the finest level (noise in the gradients)
+  // Pixels this close to an image edge (of every level, target and references) are not used: there
+  // the blur and pyrDown see a mirrored border, not the scene the other view shows.
+  int border_px = 3;
   double convergence_px = 0.002;     // step (pixels of the level) below which a level has converged
   double max_step_px = 2.0;          // steps are clamped to this (pixels of the level)
   double huber_k = 1.345;            // Huber threshold in robust standard deviations
