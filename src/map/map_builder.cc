@@ -82,6 +82,7 @@ void MapBuildOptions::Check() const {
   panorama.Check();
   keyrays.Check();
   consensus.Check();
+  photometric.Check();
 }
 
 MapBuildReport BuildMap(const std::filesystem::path& views_dir, const MapBuildOptions& options) {
