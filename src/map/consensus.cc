@@ -1,14 +1,15 @@
 #include "ptzmr/map/consensus.h"
 
+#include "consensus_foreground.h"
 #include "ptzmr/geometry/rotation.h"
 #include "ptzmr/util/error.h"
 #include "ptzmr/util/progress.h"
+#include "seam_labels.h"
 
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <limits>
 #include <map>
 #include <opencv2/imgproc.hpp>
 #include <string>
@@ -19,6 +20,10 @@ void ConsensusOptions::Check() const {
   Require(threshold > 0.0, "consensus background: threshold must be positive");
   Require(min_frames >= 1, "consensus background: min_frames must be at least 1");
   Require(std::isfinite(cache_mb) && cache_mb >= 0.0, "consensus background: cache_mb must be ≥ 0");
+  Require(std::isfinite(disagreement_cost) && disagreement_cost >= 0.0,
+          "consensus background: disagreement_cost must be ≥ 0");
+  Require(std::isfinite(foreground_cost) && foreground_cost >= 0.0,
+          "consensus background: foreground_cost must be ≥ 0");
 }
 
 void WarpBetweenViews(const cv::Mat& image, const PtzPose& from, const PtzPose& to,
@@ -71,6 +76,7 @@ void WarpBetweenViews(const cv::Mat& image, const PtzPose& from, const PtzPose& 
 
 namespace {
 
+using consensus_internal::kUnusableCost;
 using Sample = std::array<float, 3>;
 
 float Difference(const Sample& a, const Sample& b) {
@@ -92,18 +98,6 @@ std::size_t GatherSamples(const std::vector<cv::Mat>& frames, const std::vector<
       put(others[i].ptr<cv::Vec3b>(y)[x]);
   }
   return n;
-}
-
-Sample ChannelMedian(std::vector<Sample>& samples, std::size_t n, std::vector<float>* scratch) {
-  Sample median{};
-  for (std::size_t c = 0; c < 3; ++c) {
-    for (std::size_t i = 0; i < n; ++i)
-      (*scratch)[i] = samples[i][c];
-    const auto mid = scratch->begin() + static_cast<std::ptrdiff_t>(n / 2);
-    std::nth_element(scratch->begin(), mid, scratch->begin() + static_cast<std::ptrdiff_t>(n));
-    median[c] = *mid;
-  }
-  return median;
 }
 
 void Store(const Sample& value, cv::Vec3b* dst) {
@@ -130,6 +124,37 @@ bool MeanAgreeing(const std::vector<Sample>& samples, std::size_t begin, std::si
   return true;
 }
 
+// count[i]: the samples within `threshold` of sample i (itself included), own_count[i]: of them own frames.
+void Agreement(const std::vector<Sample>& samples, std::size_t n, std::size_t n_own, float threshold,
+               std::vector<int>* count, std::vector<int>* own_count) {
+  for (std::size_t i = 0; i < n; ++i)
+    (*count)[i] = (*own_count)[i] = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    ++(*count)[i];
+    (*own_count)[i] += i < n_own ? 1 : 0;
+    for (std::size_t j = i + 1; j < n; ++j) {
+      if (Difference(samples[i], samples[j]) > threshold)
+        continue;
+      ++(*count)[i], ++(*count)[j];
+      (*own_count)[i] += j < n_own ? 1 : 0;
+      (*own_count)[j] += i < n_own ? 1 : 0;
+    }
+  }
+}
+
+// Whether the mode `best` (≥ 2 agreeing samples) outvotes every sample that disagrees with it: a tie
+// between two groups seeds no foreground.
+bool StrictMode(const std::vector<Sample>& samples, std::size_t n, std::size_t best, float threshold,
+                const std::vector<int>& count) {
+  if (n == 0 || count[best] < 2)
+    return false;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (count[i] >= count[best] && Difference(samples[i], samples[best]) > threshold)
+      return false;
+  }
+  return true;
+}
+
 } // namespace
 
 cv::Mat ConsensusBackground(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& others,
@@ -137,6 +162,7 @@ cv::Mat ConsensusBackground(const std::vector<cv::Mat>& frames, const std::vecto
                             cv::Mat* doubtful) {
   options.Check();
   Require(!frames.empty(), "consensus background: no frames");
+  Require(frames.size() < 255, "consensus background: at most 254 frames per view");
   Require(others.size() == other_valid.size(), "consensus background: one valid mask per other view");
   const cv::Size size = frames.front().size();
   for (const cv::Mat& f : frames)
@@ -148,195 +174,204 @@ cv::Mat ConsensusBackground(const std::vector<cv::Mat>& frames, const std::vecto
             "consensus background: warped views must match the frames");
   }
   const std::size_t n_own = frames.size();
+  const std::size_t neighbours = n_own; // the label of the neighbouring views' consensus
   const float threshold = static_cast<float>(options.threshold);
-  cv::Mat out(size, CV_8UC3);
-  cv::Mat doubt = cv::Mat::zeros(size, CV_8U);
-  cv::Mat ambiguous = cv::Mat::zeros(size, CV_8U);
-  // outliers[k]: frame k disagrees with a consensus of at least two samples (it has an object there).
-  std::vector<cv::Mat> outliers(n_own);
-  for (cv::Mat& m : outliers)
-    m = cv::Mat::zeros(size, CV_8U);
+  const float disagreement = static_cast<float>(options.disagreement_cost);
   const std::size_t max_samples = n_own + others.size();
 
-  // Pass 1, per pixel: the weighted mode of the samples. weights[k] (CV_32F, or none: all 1) is the
-  // trust in own frame k at each pixel; warped samples weigh 1. Only pixels where `where` is non-zero
-  // (or all) are decided.
-  const auto mode_pass = [&](const std::vector<cv::Mat>* weights, const cv::Mat* where) {
-    cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
-      std::vector<Sample> samples(max_samples);
-      std::vector<float> scratch(max_samples), weight(max_samples), support(max_samples),
-          own_support(max_samples);
-      std::vector<int> count(max_samples);
-      for (int y = rows.start; y < rows.end; ++y) {
-        auto* dst = out.ptr<cv::Vec3b>(y);
-        for (int x = 0; x < size.width; ++x) {
-          if (where != nullptr && where->ptr<uchar>(y)[x] == 0)
-            continue;
-          const std::size_t n = GatherSamples(frames, others, other_valid, y, x, &samples);
+  // The labelling (see the header): labels 0..n_own−1 are the own frames, label n_own the consensus
+  // of the warped samples (the mean of those agreeing with the one most of them agree with).
+  consensus_internal::SeamLabelProblem problem;
+  problem.images.resize(n_own + 1);
+  problem.costs.resize(n_own + 1);
+  for (std::size_t k = 0; k < n_own; ++k)
+    frames[k].convertTo(problem.images[k], CV_32FC3);
+  problem.images[neighbours] = cv::Mat::zeros(size, CV_32FC3);
+  for (cv::Mat& c : problem.costs)
+    c.create(size, CV_32F);
+  cv::Mat region = cv::Mat::zeros(size, CV_8U);
+  cv::Mat labels(size, CV_8U);
+  cv::Mat out(size, CV_8UC3);
+  std::vector<cv::Mat> seeds(n_own), grow(n_own), alone(n_own);
+  for (std::size_t k = 0; k < n_own; ++k) {
+    seeds[k] = cv::Mat::zeros(size, CV_8U);
+    grow[k] = cv::Mat::zeros(size, CV_8U);
+    alone[k] = cv::Mat::zeros(size, CV_8U);
+  }
+
+  // Pass 1, per pixel: the data costs, the foreground seeds and growth pixels, and the region to
+  // label: pixels whose mode (the sample agreeing with the most others) is not shared by every own
+  // frame. Elsewhere the view's pixel is the mean of its own frames.
+  cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
+    std::vector<Sample> samples(max_samples);
+    std::vector<int> count(max_samples), own_count(max_samples);
+    for (int y = rows.start; y < rows.end; ++y) {
+      auto* dst = out.ptr<cv::Vec3b>(y);
+      auto* neighbour_image = problem.images[neighbours].ptr<cv::Vec3f>(y);
+      uchar* in_region = region.ptr<uchar>(y);
+      for (int x = 0; x < size.width; ++x) {
+        const std::size_t n = GatherSamples(frames, others, other_valid, y, x, &samples);
+        Agreement(samples, n, n_own, threshold, &count, &own_count);
+        std::size_t best = 0, best_warped = n_own;
+        for (std::size_t i = 1; i < n; ++i) {
+          if (count[i] > count[best] || (count[i] == count[best] && own_count[i] > own_count[best]))
+            best = i;
+          if (i > n_own && count[i] - own_count[i] > count[best_warped] - own_count[best_warped])
+            best_warped = i;
+        }
+        // The neighbours' label: the warped samples agreeing with the one most of them agree with, where
+        // at least two do and no other group of warped samples is as large (their frames have occluders
+        // too, and no foreground masks here).
+        bool neighbours_agree = best_warped < n && count[best_warped] - own_count[best_warped] >= 2;
+        for (std::size_t i = n_own; i < n && neighbours_agree; ++i) {
+          neighbours_agree = count[i] - own_count[i] < count[best_warped] - own_count[best_warped] ||
+                             Difference(samples[i], samples[best_warped]) <= threshold;
+        }
+        const bool outvoting = StrictMode(samples, n, best, threshold, count);
+        for (std::size_t k = 0; k < n_own; ++k) {
+          problem.costs[k].ptr<float>(y)[x] =
+              disagreement * static_cast<float>(n - static_cast<std::size_t>(count[k]));
+          // Outvoted by agreeing samples with an own frame among them (warped ones alone are blurred by
+          // the interpolation and do not seed), growing where another own frame disagrees.
+          seeds[k].ptr<uchar>(y)[x] =
+              outvoting && own_count[best] >= 1 && Difference(samples[k], samples[best]) > threshold ? 255
+                                                                                                     : 0;
+          grow[k].ptr<uchar>(y)[x] = own_count[k] < static_cast<int>(n_own) ? 255 : 0;
+          alone[k].ptr<uchar>(y)[x] = own_count[k] == 1 && n_own > 1 ? 255 : 0;
+        }
+        float& neighbour_cost = problem.costs[neighbours].ptr<float>(y)[x];
+        neighbour_cost = kUnusableCost;
+        Sample value{};
+        if (neighbours_agree) {
+          MeanAgreeing(samples, n_own, n, samples[best_warped], threshold, &value);
+          neighbour_image[x] = {value[0], value[1], value[2]};
+          int agreeing = 0;
           for (std::size_t i = 0; i < n; ++i)
-            weight[i] = weights != nullptr && i < n_own ? (*weights)[i].ptr<float>(y)[x] : 1.0f;
-          for (std::size_t i = 0; i < n; ++i) {
-            support[i] = own_support[i] = 0.0f;
-            count[i] = 0;
-            for (std::size_t j = 0; j < n; ++j) {
-              if (Difference(samples[i], samples[j]) > threshold)
-                continue;
-              ++count[i];
-              support[i] += weight[j];
-              own_support[i] += j < n_own ? weight[j] : 0.0f;
-            }
-          }
-          // The mode: the sample agreeing with the most (trusted) samples; on ties the one agreeing
-          // with more own frames (sharper than interpolated neighbours), then own frames first.
-          std::size_t best = 0;
-          for (std::size_t i = 1; i < n; ++i) {
-            if (support[i] > support[best] ||
-                (support[i] == support[best] && own_support[i] > own_support[best]))
-              best = i;
-          }
-          uchar& is_ambiguous = ambiguous.ptr<uchar>(y)[x];
-          uchar& is_doubtful = doubt.ptr<uchar>(y)[x];
-          // A lone winner (the trusted sample against distrusted agreeing ones) is left to pass 2.
-          is_ambiguous = count[best] < 2 ? 255 : 0;
-          is_doubtful = is_ambiguous;
-          if (is_ambiguous != 0) {
-            Store(ChannelMedian(samples, n, &scratch), &dst[x]); // until pass 2 decides
-            continue;
-          }
-          for (std::size_t k = 0; k < n_own; ++k)
-            outliers[k].ptr<uchar>(y)[x] = Difference(samples[k], samples[best]) > threshold ? 255 : 0;
-          Sample value{};
-          if (!MeanAgreeing(samples, 0, n_own, samples[best], threshold, &value)) {
-            MeanAgreeing(samples, n_own, n, samples[best], threshold, &value);
-            is_doubtful = 255; // from interpolated neighbours only
-          }
+            agreeing += Difference(samples[i], value) <= threshold ? 1 : 0;
+          neighbour_cost = disagreement * static_cast<float>(n - static_cast<std::size_t>(agreeing));
+        }
+        in_region[x] = count[best] < 2 || own_count[best] < static_cast<int>(n_own) ? 255 : 0;
+        if (in_region[x] == 0) {
+          MeanAgreeing(samples, 0, n_own, samples[best], threshold, &value);
           Store(value, &dst[x]);
         }
       }
-    });
-  };
-  mode_pass(nullptr, nullptr);
-  // Pass 1b, reweighted: samples can agree by chance (the black wheels of two cars), so an own frame
-  // is trusted less where its own outliers (its objects) are dense around the pixel:
-  // w = max(0.05, 1 − 2 · outlier fraction within kTrustRadius), and the mode is taken again there.
-  constexpr int kTrustRadius = 10;
-  std::vector<cv::Mat> weights(n_own);
-  cv::Mat reweigh = cv::Mat::zeros(size, CV_8U);
-  for (std::size_t k = 0; k < n_own; ++k) {
-    cv::Mat fraction;
-    cv::boxFilter(outliers[k], fraction, CV_32F, cv::Size(2 * kTrustRadius + 1, 2 * kTrustRadius + 1),
-                  cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
-    fraction *= 1.0 / 255.0;
-    reweigh |= fraction > 0.0f;
-    cv::Mat w = 1.0 - 2.0 * fraction;
-    weights[k] = cv::max(w, 0.05);
-  }
-  mode_pass(&weights, &reweigh);
+    }
+  });
 
-  // Pass 2: where no two samples agree, the scene is what continues the agreed background around the
-  // pixel: the sample whose colour is the most frequent among the agreed pixels nearby (an
-  // occluder's colour is rare in the background beside it; the closest one decides where none
-  // occurs). The window grows until it holds agreed pixels; resolved pixels are not used (an error
-  // would spread). This decides per region rather than per pixel, as the deghosting of Uyttendaele
-  // et al. 2001 does with its regions of difference.
-  if (cv::countNonZero(ambiguous) > 0) {
-    // An occluder agreeing by chance with a dark or bright grain of textured ground leaves specks of
-    // agreement inside an ambiguous region: the region is closed over them, and only agreed pixels
-    // a few pixels away from any ambiguous one are references.
-    constexpr int kRegionRadius = 7;
-    const cv::Mat box = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5));
-    cv::morphologyEx(ambiguous, ambiguous, cv::MORPH_CLOSE, box);
-    cv::Mat reference;
-    cv::erode(ambiguous == 0, reference, box);
-    doubt |= ambiguous;
-    const cv::Mat decided = out.clone();
-    // Per source (own frame k, or warped image j at n_own + j): the share of the agreed pixels near
-    // an ambiguous pixel that its sample matches.
-    const std::size_t sources = n_own + others.size();
-    std::vector<cv::Mat> score(sources);
-    for (cv::Mat& m : score)
-      m = cv::Mat::zeros(size, CV_32F);
-    cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
-      std::vector<Sample> samples(max_samples);
-      std::vector<float> closest(max_samples);
-      std::vector<int> frequency(max_samples);
-      std::vector<std::size_t> source(max_samples);
-      for (int y = rows.start; y < rows.end; ++y) {
-        const uchar* a = ambiguous.ptr<uchar>(y);
-        for (int x = 0; x < size.width; ++x) {
-          if (a[x] == 0)
-            continue;
-          const std::size_t n = GatherSamples(frames, others, other_valid, y, x, &samples);
-          for (std::size_t i = 0, j = 0; i < n; ++i) {
-            if (i < n_own) {
-              source[i] = i;
-              continue;
-            }
-            while (other_valid[j].ptr<uchar>(y)[x] == 0)
-              ++j;
-            source[i] = n_own + j++;
-          }
-          int agreed = 0;
-          for (int radius = 4; radius <= 32 && agreed == 0; radius *= 2) {
-            std::fill(closest.begin(), closest.end(), std::numeric_limits<float>::infinity());
-            std::fill(frequency.begin(), frequency.end(), 0);
-            for (int v = std::max(0, y - radius); v <= std::min(size.height - 1, y + radius); ++v) {
-              const uchar* rv = reference.ptr<uchar>(v);
-              const cv::Vec3b* dv = decided.ptr<cv::Vec3b>(v);
-              for (int u = std::max(0, x - radius); u <= std::min(size.width - 1, x + radius); ++u) {
-                if (rv[u] == 0)
-                  continue;
-                ++agreed;
-                const Sample b = {static_cast<float>(dv[u][0]), static_cast<float>(dv[u][1]),
-                                  static_cast<float>(dv[u][2])};
-                for (std::size_t i = 0; i < n; ++i) {
-                  const float d = Difference(samples[i], b);
-                  closest[i] = std::min(closest[i], d);
-                  frequency[i] += d <= threshold ? 1 : 0;
-                }
-              }
-            }
-          }
-          for (std::size_t i = 0; i < n && agreed > 0; ++i) {
-            // Closeness only breaks ties (it is below one agreed pixel's share).
-            score[source[i]].ptr<float>(y)[x] =
-                (static_cast<float>(frequency[i]) - closest[i] / 1024.0f) / static_cast<float>(agreed);
+  // Foreground masks (consensus_foreground.h) in two rounds: a seed where the outvoting own frames
+  // are themselves foreground or within reach of it (two occluders agreeing by chance outvote the
+  // clean frame) is dropped, the mode being taken again without them, and the masks are grown again
+  // from the seeds kept. An own frame costs foreground_cost more where its mask has it.
+  consensus_internal::ForegroundGrowth growth;
+  growth.step = 0.5f * threshold; // within one occluder, noise and JPEG; its edge is a larger step
+  consensus_internal::ForegroundGrowth first_growth = growth;
+  first_growth.reach_px = 16; // about a wheel's radius at the data sets' scale
+  std::vector<cv::Mat> foreground(n_own);
+  cv::parallel_for_(cv::Range(0, static_cast<int>(n_own)), [&](const cv::Range& r) {
+    for (int k = r.start; k < r.end; ++k) {
+      const std::size_t i = static_cast<std::size_t>(k);
+      foreground[i] =
+          consensus_internal::GrowForeground(seeds[i], grow[i], alone[i], frames[i], first_growth);
+    }
+  });
+  cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
+    std::vector<Sample> samples(max_samples);
+    std::vector<int> count(max_samples), own_count(max_samples);
+    for (int y = rows.start; y < rows.end; ++y) {
+      for (int x = 0; x < size.width; ++x) {
+        bool any_seed = false;
+        for (std::size_t k = 0; k < n_own; ++k)
+          any_seed |= seeds[k].ptr<uchar>(y)[x] != 0;
+        if (!any_seed)
+          continue;
+        const std::size_t n = GatherSamples(frames, others, other_valid, y, x, &samples);
+        std::size_t m = 0, m_own = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+          if (i >= n_own || foreground[i].ptr<uchar>(y)[x] == 0) {
+            samples[m++] = samples[i];
+            m_own += i < n_own ? 1 : 0;
           }
         }
-      }
-    });
-    // The scores summed over a window of the region, so one source wins over whole parts of it
-    // rather than pixel by pixel (an occluder matches a dark grain here and there, the scene all
-    // along).
-    for (cv::Mat& m : score)
-      cv::boxFilter(m, m, CV_32F, cv::Size(2 * kRegionRadius + 1, 2 * kRegionRadius + 1), cv::Point(-1, -1),
-                    false);
-    cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
-      for (int y = rows.start; y < rows.end; ++y) {
-        const uchar* a = ambiguous.ptr<uchar>(y);
-        auto* dst = out.ptr<cv::Vec3b>(y);
-        for (int x = 0; x < size.width; ++x) {
-          if (a[x] == 0)
-            continue;
-          std::size_t best = 0;
-          float best_score = -std::numeric_limits<float>::infinity();
-          for (std::size_t src = 0; src < sources; ++src) {
-            if (src >= n_own && other_valid[src - n_own].ptr<uchar>(y)[x] == 0)
-              continue;
-            const float value = score[src].ptr<float>(y)[x];
-            if (value > best_score) {
-              best_score = value;
-              best = src;
-            }
-          }
-          if (best_score == 0.0f)
-            continue; // nothing agreed near: the median stays
-          dst[x] =
-              best < n_own ? frames[best].ptr<cv::Vec3b>(y)[x] : others[best - n_own].ptr<cv::Vec3b>(y)[x];
+        Agreement(samples, m, m_own, threshold, &count, &own_count);
+        std::size_t best = 0;
+        for (std::size_t i = 1; i < m; ++i) {
+          if (count[i] > count[best] || (count[i] == count[best] && own_count[i] > own_count[best]))
+            best = i;
+        }
+        for (std::size_t k = 0; k < n_own; ++k) {
+          uchar& seed = seeds[k].ptr<uchar>(y)[x];
+          const cv::Vec3b& own = frames[k].ptr<cv::Vec3b>(y)[x];
+          const Sample v = {static_cast<float>(own[0]), static_cast<float>(own[1]),
+                            static_cast<float>(own[2])};
+          seed = seed != 0 && m > 0 && StrictMode(samples, m, best, threshold, count) &&
+                         own_count[best] >= 1 && Difference(v, samples[best]) > threshold
+                     ? 255
+                     : 0;
         }
       }
-    });
+    }
+  });
+  const float foreground_cost = static_cast<float>(options.foreground_cost);
+  cv::parallel_for_(cv::Range(0, static_cast<int>(n_own)), [&](const cv::Range& r) {
+    for (int k = r.start; k < r.end; ++k) {
+      const std::size_t i = static_cast<std::size_t>(k);
+      foreground[i] = consensus_internal::GrowForeground(seeds[i], grow[i], alone[i], frames[i], growth);
+      cv::add(problem.costs[i], foreground_cost, problem.costs[i], foreground[i]);
+    }
+  });
+  // The start labelling: the cheapest label (own frames first on ties; the neighbours' consensus only
+  // in the region, so that the fixed pixels around it are own frames).
+  for (int y = 0; y < size.height; ++y) {
+    const uchar* in_region = region.ptr<uchar>(y);
+    uchar* label = labels.ptr<uchar>(y);
+    for (int x = 0; x < size.width; ++x) {
+      const std::size_t candidates = in_region[x] != 0 ? n_own + 1 : n_own;
+      float cheapest = kUnusableCost;
+      for (std::size_t l = 0; l < candidates; ++l) {
+        const float cost = problem.costs[l].ptr<float>(y)[x];
+        if (cost < cheapest)
+          cheapest = cost, label[x] = static_cast<uchar>(l);
+      }
+    }
   }
+
+  // Pass 2: the labelling over the region and a pixel around it (so that its seams with the agreed
+  // pixels count; seam_labels.h). Where no two samples agree, or occluders agree by chance, the
+  // foreground masks keep the occluders' frames out, and among the frames left the seams decide: the
+  // clean frame continues the agreed background without one (the region reasoning of deghosting,
+  // Uyttendaele, Eden & Szeliski, CVPR 2001, with photomontage's seam cost).
+  cv::dilate(region, problem.region, cv::Mat());
+  consensus_internal::SolveSeamLabels(problem, &labels);
+
+  // Pass 3, in the region: the view's pixel is the mean of its own frames agreeing with the chosen
+  // sample. It is doubtful where no own frame that another sample agrees with does.
+  cv::Mat doubt = cv::Mat::zeros(size, CV_8U);
+  cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
+    std::vector<Sample> samples(max_samples);
+    std::vector<int> count(max_samples), own_count(max_samples);
+    for (int y = rows.start; y < rows.end; ++y) {
+      const uchar* in_region = problem.region.ptr<uchar>(y);
+      const uchar* label = labels.ptr<uchar>(y);
+      auto* dst = out.ptr<cv::Vec3b>(y);
+      uchar* is_doubtful = doubt.ptr<uchar>(y);
+      for (int x = 0; x < size.width; ++x) {
+        if (in_region[x] == 0)
+          continue;
+        const std::size_t n = GatherSamples(frames, others, other_valid, y, x, &samples);
+        Agreement(samples, n, n_own, threshold, &count, &own_count);
+        const cv::Vec3f& chosen = problem.images[label[x]].ptr<cv::Vec3f>(y)[x];
+        const Sample centre = {chosen[0], chosen[1], chosen[2]};
+        bool confident = false;
+        for (std::size_t k = 0; k < n_own; ++k)
+          confident |= count[k] >= 2 && Difference(samples[k], centre) <= threshold;
+        is_doubtful[x] = confident ? 0 : 255;
+        Sample value = centre;
+        MeanAgreeing(samples, 0, n_own, centre, threshold, &value);
+        Store(value, &dst[x]);
+      }
+    }
+  });
   if (doubtful != nullptr)
     *doubtful = doubt;
   return out;

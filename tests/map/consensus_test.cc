@@ -1,6 +1,7 @@
 // Backgrounds by consensus across views (consensus.h): an occluder in two of a view's three frames,
-// which the per-view median keeps, is removed with the help of neighbouring views; the exact warp
-// between views agrees with the camera model.
+// which the per-view median keeps, is removed with the help of neighbouring views; where two
+// occluders agree by chance, or no two frames agree, the clean frame is taken; the exact warp between
+// views agrees with the camera model.
 #include "ptzmr/map/background.h"
 #include "ptzmr/map/consensus.h"
 #include "ptzmr/synth/builtin_scene.h"
@@ -8,6 +9,7 @@
 #include "ptzmr/util/error.h"
 
 #include <gtest/gtest.h>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 
 namespace ptzmr {
@@ -69,6 +71,36 @@ TEST(Consensus, TakesTheCleanFrameWhereEveryOtherFrameHasADifferentObject) {
   EXPECT_EQ(cv::countNonZero(doubtful(cv::Rect(0, 0, 30, 30))), 0);
 }
 
+// Two cars in two of three frames, no neighbour: their black wheels overlap, so there the two
+// occluders agree and outvote the clean frame (the per-view median keeps black), and around them
+// the wheels lie on the other car's body, where no two frames agree. Each wheel is one region with the
+// parts of it that are outvoted (foreground masks), so the clean frame wins everywhere.
+TEST(Consensus, TakesTheCleanFrameWhereTwoOccludersAgreeByChance) {
+  const CameraIntrinsics intrinsics = CameraIntrinsics::Centered(160, 120);
+  const cv::Mat clean = RenderView(Scene(), PtzPose::FromDegrees(0.0, -10.0, 150.0), intrinsics);
+  std::vector<cv::Mat> frames = {clean.clone(), clean.clone(), clean.clone()};
+  const cv::Scalar wheel(25, 25, 25);
+  frames[0](cv::Rect(30, 40, 50, 20)).setTo(cv::Scalar(200, 40, 220));
+  cv::circle(frames[0], cv::Point(70, 65), 9, wheel, cv::FILLED);
+  frames[1](cv::Rect(60, 45, 50, 20)).setTo(cv::Scalar(30, 200, 240));
+  cv::circle(frames[1], cv::Point(75, 69), 9, wheel, cv::FILLED);
+  // Where both wheels are, two of three frames agree on black.
+  cv::Mat wheels0 = cv::Mat::zeros(clean.size(), CV_8U), wheels1 = wheels0.clone();
+  cv::circle(wheels0, cv::Point(70, 65), 9, cv::Scalar(255), cv::FILLED);
+  cv::circle(wheels1, cv::Point(75, 69), 9, cv::Scalar(255), cv::FILLED);
+  const cv::Mat overlap = wheels0 & wheels1;
+  ASSERT_GT(cv::countNonZero(overlap), 100);
+  cv::Mat median_error;
+  cv::absdiff(MedianBackground(frames), clean, median_error);
+  cv::cvtColor(median_error, median_error, cv::COLOR_BGR2GRAY);
+  EXPECT_EQ(cv::countNonZero((median_error > 40) & overlap), cv::countNonZero(overlap))
+      << "the majority keeps the wheels";
+  cv::Mat doubtful;
+  const cv::Mat consensus = ConsensusBackground(frames, {}, {}, {}, &doubtful);
+  EXPECT_EQ(cv::norm(consensus, clean, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::countNonZero(doubtful(cv::Rect(0, 0, 25, 25))), 0);
+}
+
 TEST(Consensus, RefusesBadInput) {
   const cv::Mat a(10, 10, CV_8UC3, cv::Scalar::all(0)), b(12, 10, CV_8UC3, cv::Scalar::all(0));
   EXPECT_THROW(ConsensusBackground({}, {}, {}, {}), Error);
@@ -77,6 +109,12 @@ TEST(Consensus, RefusesBadInput) {
   ConsensusOptions bad;
   bad.threshold = 0.0;
   EXPECT_THROW(bad.Check(), Error);
+  ConsensusOptions bad_cost;
+  bad_cost.foreground_cost = -1.0;
+  EXPECT_THROW(bad_cost.Check(), Error);
+  bad_cost = {};
+  bad_cost.disagreement_cost = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(bad_cost.Check(), Error);
 }
 
 } // namespace

@@ -4,19 +4,20 @@
 // frames; people and cars crowd the ground strip at the bottom of low views, so two of three frames
 // often have one at the same pixel, or all three frames have different ones there, and the median
 // keeps one of them or a mix of their colours. Every frame of every view that sees a pixel's ray is a
-// sample of it (other views' frames warped in by the known rotation: the exact camera model):
-//  1. Per pixel, the consensus is the mode of the samples: the sample agreeing (largest channel
-//     difference ≤ threshold) with the most others, own frames first on ties. Where at least two
-//     samples agree, the view's pixel is the mean of its own frames that agree with the mode (own
-//     frames keep the view sharp: warped neighbours are interpolated), or the mean of the agreeing
-//     warped samples where no own frame does. The mode is then taken again with each own frame
-//     weighted down where its own outliers are dense around the pixel (inside its own object), so
-//     two objects agreeing by chance (the black wheels of two cars) do not outvote the scene.
-//  2. Where no two samples agree (the ray had a different occluder in every frame that saw it), the
-//     region is decided as a whole rather than per pixel (the region reasoning of deghosting:
-//     Uyttendaele, Eden & Szeliski, CVPR 2001, "Eliminating ghosting and exposure artifacts in image
-//     mosaics"): each source (own frame or warped image) scores by how often its colour occurs among
-//     the agreed pixels around, summed over a window of the region, and the best source is taken.
+// sample of it (other views' frames warped in by the known rotation: the exact camera model).
+//  1. Where every own frame agrees with the mode of the samples (the sample agreeing, largest
+//     channel difference ≤ threshold, with the most others), the view's pixel is their mean.
+//  2. A majority alone is not the scene: two occluders agree by chance (every car's wheels are black)
+//     and outvote the one clean frame there, or no two frames agree. Each own frame gets a foreground
+//     mask by seeded region growing (hysteresis): seeds where agreeing samples outvote it, grown
+//     through its own colour where it disagrees with another own frame, parts of other colours
+//     (wheels) joined; seeds whose outvoting frames are foreground themselves are dropped.
+//  3. Elsewhere each pixel takes one source, an own frame or the consensus of the warped samples, by
+//     a labelling (α-expansion) that minimises a data cost (disagreement_cost per disagreeing
+//     sample, foreground_cost inside the frame's mask) plus photomontage's seam cost (Agarwala et
+//     al., SIGGRAPH 2004): among the frames not masked, the clean one continues the agreed
+//     background without a seam (the region reasoning of deghosting: Uyttendaele, Eden & Szeliski,
+//     CVPR 2001). The pixel is the mean of the own frames agreeing with the chosen source.
 // Pixels decided without an own frame that agrees with another sample are "doubtful": the panorama keeps its
 // seams away from them where another view saw the ray with confidence (panorama.h).
 #pragma once
@@ -37,6 +38,13 @@ struct ConsensusOptions {
   int min_frames = 3; // views with fewer frames keep their per-view background (still samples for others)
   // Frames kept in memory between views (MB): neighbours' frames are read once while they are needed.
   double cache_mb = 512.0;
+  // Data cost of the labelling per sample that disagrees with a pixel's chosen source, in the units of
+  // the seam cost (8-bit levels of difference on each side of a seam). Small: the majority breaks
+  // ties between seamless choices, while a place where occluders agree by chance (tens of pixels
+  // across, tens of levels of contrast around it) is not worth a seam around it.
+  double disagreement_cost = 8.0;
+  // Data cost of taking an own frame where its foreground mask (seeded region growing) has it.
+  double foreground_cost = 100.0;
 
   void Check() const; // throws Error
 };
