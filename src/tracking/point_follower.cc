@@ -8,10 +8,6 @@
 namespace ptzmr::tracking_internal {
 
 namespace {
-// The anchor frame is warped only when the warp's linear part (scale, shear from the rotation, ...)
-// differs by more than this from identity, or from the last warp: over a 15 px window 1 % moves the
-// window's edge by 0.07 px, well inside what translation-only LK absorbs.
-constexpr double kWarpTolerance = 0.01;
 
 std::size_t MatBytes(const cv::Mat& a) {
   return a.empty() ? 0 : static_cast<std::size_t>(a.dataend - a.datastart);
@@ -144,9 +140,9 @@ const std::vector<cv::Mat>* PointFollower::WarpedAnchors(const std::optional<Ptz
   const cv::Matx33d h = AnchorToFrame(anchor_pose_, *prediction, intrinsics);
   if (h(2, 2) == 0.0)
     return nullptr;
-  if (LinearDifference(h, cv::Matx33d::eye(), intrinsics) < kWarpTolerance)
+  if (LinearDifference(h, cv::Matx33d::eye(), intrinsics) < options_.klt_warp_tolerance)
     return nullptr; // close enough to a translation: the anchor frame as it is
-  if (warped_valid_ && LinearDifference(h, warp_, intrinsics) < kWarpTolerance)
+  if (warped_valid_ && LinearDifference(h, warp_, intrinsics) < options_.klt_warp_tolerance)
     return &warped_pyramid_;
   cv::warpPerspective(anchor_gray_, warped_gray_, h, anchor_gray_.size(), cv::INTER_LINEAR,
                       cv::BORDER_REPLICATE);

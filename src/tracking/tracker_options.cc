@@ -18,6 +18,7 @@ void TrackerOptions::Check() const {
   Require(klt_max_scale_change > 0 && klt_max_anchor_scale >= klt_max_scale_change,
           "tracker: KLT scale changes must be positive, the anchors' at least the detection's");
   Require(klt_max_gap_s > 0, "tracker: KLT time gap must be positive");
+  Require(klt_warp_tolerance >= 0, "tracker: KLT warp tolerance must be >= 0");
   Require(klt_iterations >= 1, "tracker: KLT iterations must be positive");
   Require(klt_max_fb_error_px > 0, "tracker: KLT forward-backward error must be positive");
   Require(sift_every_frames >= 1, "tracker: SIFT every N frames needs N >= 1");

@@ -121,7 +121,14 @@ int main(int argc, char** argv) {
   int sift_every = TrackerOptions{}.sift_every_frames, detection_lag = TrackerOptions{}.detection_lag_frames;
   int long_frames = 3000;
   unsigned seed = 9;
-  int max_points = TrackerOptions{}.max_klt_points;
+  int max_points = TrackerOptions{}.max_klt_points, iterations = TrackerOptions{}.klt_iterations;
+  double warp_tolerance = TrackerOptions{}.klt_warp_tolerance,
+         zoom_change = TrackerOptions{}.klt_max_scale_change;
+  app.add_option("--warp-tolerance", warp_tolerance, "ptzmr's anchor warp tolerance (tracker.h)")
+      ->capture_default_str();
+  app.add_option("--zoom-change", zoom_change, "|ln f| change since a detection that asks for a new one")
+      ->capture_default_str();
+  app.add_option("--iterations", iterations, "ptzmr's LK iterations per level")->capture_default_str();
   app.add_option("--max-points", max_points, "ptzmr's followed points at most")->capture_default_str();
   double strip_trigger = TrackerOptions{}.strip_trigger, max_strip_area = TrackerOptions{}.max_strip_area;
   bool forward_backward = TrackerOptions{}.klt_forward_backward;
@@ -265,7 +272,7 @@ int main(int argc, char** argv) {
     bool fb = true;
   };
   std::vector<Variant> variants = {
-      {"ptzmr (KLT + detection thread)", true, true, 15, max_points, 30, forward_backward},
+      {"ptzmr (KLT + detection thread)", true, true, 15, max_points, iterations, forward_backward},
       {"(a) per-frame SIFT (paper's method)", false, false}, // row 1: the ratios' reference
       {"ptzmr, detection on one thread", true, false, 15, 300, 30, forward_backward},
   };
@@ -290,6 +297,10 @@ int main(int argc, char** argv) {
     o.detection_thread = v.thread;
     o.sift_every_frames = sift_every;
     o.strip_trigger = strip_trigger;
+    if (&v == &variants.front()) {
+      o.klt_warp_tolerance = warp_tolerance;
+      o.klt_max_scale_change = zoom_change;
+    }
     o.max_strip_area = max_strip_area;
     if (v.klt)
       o.sift.detection_scale = detection_scale;

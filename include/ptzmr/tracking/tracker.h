@@ -82,6 +82,10 @@ struct TrackerOptions {
   // klt_max_anchor_scale.
   double klt_max_scale_change = 0.1;
   double klt_max_anchor_scale = 0.4;
+  // The anchor frame is warped only when the warp's linear part (scale, shear from the rotation, ...)
+  // differs by more than this from identity, or from the last warp: over a 15 px window 1 % moves the
+  // window's edge by 0.07 px, well inside what translation-only LK absorbs.
+  double klt_warp_tolerance = 0.01;
   // KLT follows only between frames this close in time: across a longer gap (a stream that stopped
   // and came back, a paused file, frames late under load) the view may have jumped, and LK on a
   // repetitive scene can lock onto a consistent but wrong shift. The next frame is then a SIFT frame
@@ -105,7 +109,10 @@ struct TrackerOptions {
   // it is ready (live streams). detection_thread = false: detections are SIFT frames on the tracker's
   // thread (whole frames only).
   bool detection_thread = true;
-  int detection_lag_frames = 10;
+  // 5, not 10: a zoom's anchors then come from a frame nearer in scale (ptzmr_tracker_bench: tilt p95
+  // 0.0025 deg against 0.0037 at 10 on its sequence); it costs wall time only when a full-frame SIFT
+  // (~115 ms at 1280 x 720) is not done within 5 frames.
+  int detection_lag_frames = 5;
   bool deterministic = true;
 
   // Loss and relocalisation.
