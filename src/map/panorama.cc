@@ -51,6 +51,8 @@ void PanoramaOptions::Check() const {
           "panorama: blend_strength must be in [0, 100]");
   Require(std::isfinite(seam_megapix) && seam_megapix > 0.0, "panorama: seam_megapix must be > 0");
   Require(num_threads >= 0, "panorama: num_threads must be ≥ 0 (0 = all cores)");
+  Require(std::isfinite(seam_total_megapix) && seam_total_megapix >= 0.0,
+          "panorama: seam_total_megapix must be ≥ 0 (0 = no cap)");
   Require(interpolation == cv::INTER_NEAREST || interpolation == cv::INTER_LINEAR ||
               interpolation == cv::INTER_CUBIC || interpolation == cv::INTER_LANCZOS4,
           "panorama: interpolation must be nearest, linear, cubic or Lanczos");
@@ -111,9 +113,15 @@ PanoramaReport ComposePanorama(const std::vector<cv::Mat>& images, const std::ve
   Progress progress("panorama", 2 * pieces.size() + 2, options.quiet);
   t.layout_s = Lap(&lap);
 
-  // Low resolution: warps for gains and seams.
-  const double scale =
+  // Low resolution: warps for gains and seams, at seam_megapix per view, and at most seam_total_megapix
+  // over all pieces (the pairwise cuts cost about the summed overlaps: many views, coarser grid).
+  double pieces_area = 0.0;
+  for (const Piece& piece : pieces)
+    pieces_area += piece.roi.area();
+  double scale =
       std::min(1.0, std::sqrt(options.seam_megapix * 1e6 / (static_cast<double>(intr.width) * intr.height)));
+  if (options.seam_total_megapix > 0.0)
+    scale = std::min(scale, std::sqrt(options.seam_total_megapix * 1e6 / std::max(pieces_area, 1.0)));
   std::vector<cv::Rect> low_rects(pieces.size());
   std::vector<cv::Mat> low_images(pieces.size()), low_masks(pieces.size()), low_doubtful(pieces.size());
   ParallelFor(pieces.size(), options.num_threads, [&](std::size_t p) {

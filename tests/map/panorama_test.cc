@@ -223,6 +223,32 @@ TEST(ComposePanorama, SeamAndBlendVariantsAllCoverTheSameArea) {
   }
 }
 
+// Many views are cut on a coarser seam grid (seam_total_megapix): forced here on 10 views, the
+// panorama still covers exactly what the views saw and reproduces the source.
+TEST(ComposePanorama, ACappedSeamGridKeepsTheCoverageAndTheSource) {
+  const Composed& c = Default();
+  PanoramaOptions o;
+  o.seam_total_megapix = 0.1; // about a fifth of the default grid's resolution on these views
+  const PanoramaReport r = ComposePanorama(Render(c.poses), c.poses, kIntr, o);
+  ASSERT_TRUE(r.success);
+  const cv::Mat alpha = Alpha(r.panorama);
+  cv::Mat grown, leak, holes;
+  cv::dilate(c.coverage, grown, cv::Mat());
+  cv::bitwise_and(alpha, ~grown, leak);
+  cv::bitwise_and(Erode(c.coverage, 1), ~alpha, holes);
+  EXPECT_EQ(cv::countNonZero(leak), 0);
+  EXPECT_EQ(cv::countNonZero(holes), 0);
+  EXPECT_GT(testing::Psnr(Bgr(r.panorama), Source(), Erode(c.coverage, 3)), 30.0);
+  // The default cap leaves these 10 views on the per-view grid: the same panorama as without a cap.
+  PanoramaOptions uncapped;
+  uncapped.seam_total_megapix = 0.0;
+  const PanoramaReport u = ComposePanorama(Render(c.poses), c.poses, kIntr, uncapped);
+  EXPECT_EQ(cv::norm(u.panorama, c.report.panorama, cv::NORM_INF), 0.0);
+  PanoramaOptions bad;
+  bad.seam_total_megapix = -1.0;
+  EXPECT_THROW(bad.Check(), Error);
+}
+
 TEST(ComposePanorama, SizeFollowsTheSharpestViewAndTheCap) {
   const std::vector<PtzPose> poses = {PtzPose::FromDegrees(0.0, 0.0, 300.0),
                                       PtzPose::FromDegrees(20.0, 0.0, 500.0)};

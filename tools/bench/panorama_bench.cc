@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <opencv2/imgcodecs.hpp>
@@ -71,9 +72,10 @@ double ProcessCpuSeconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-Run Compose(const ViewSet& set, int threads, int repeats) {
+Run Compose(const ViewSet& set, int threads, int repeats, double seam_megapix = 0.1) {
   ptzmr::PanoramaOptions options;
   options.num_threads = threads;
+  options.seam_megapix = seam_megapix;
   Run best;
   for (int k = 0; k < repeats; ++k) {
     const double cpu0 = ProcessCpuSeconds();
@@ -89,11 +91,50 @@ Run Compose(const ViewSet& set, int threads, int repeats) {
   return best;
 }
 
-void PrintRun(const char* label, const Run& run, const Run& baseline) {
+// Against the source panorama (the scene without occluders), over the covered pixels away from the
+// coverage edge: PSNR, and the fraction of pixels off by more than 40 levels (occluders left).
+struct Fidelity {
+  double psnr_db = 0.0;
+  double occluded_fraction = 0.0;
+};
+
+Fidelity Compare(const cv::Mat& bgra, const cv::Mat& source) {
+  cv::Mat truth, bgr, alpha, inner;
+  cv::resize(source, truth, bgra.size(), 0, 0, cv::INTER_AREA);
+  cv::cvtColor(bgra, bgr, cv::COLOR_BGRA2BGR);
+  cv::extractChannel(bgra, alpha, 3);
+  cv::erode(alpha, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)));
+  const double count = std::max(1, cv::countNonZero(inner));
+  const double mse = cv::norm(bgr, truth, cv::NORM_L2SQR, inner) / (3.0 * count);
+  cv::Mat diff;
+  cv::absdiff(bgr, truth, diff);
+  std::vector<cv::Mat> channels;
+  cv::split(diff, channels);
+  const cv::Mat worst = cv::max(channels[0], cv::max(channels[1], channels[2]));
+  Fidelity f;
+  f.psnr_db = 10.0 * std::log10(255.0 * 255.0 / std::max(mse, 1e-12));
+  f.occluded_fraction = cv::countNonZero((worst > 40) & inner) / count;
+  return f;
+}
+
+void PrintRun(const char* label, const Run& run, const Run& baseline, const cv::Mat& source) {
   const ptzmr::PanoramaTimings& t = run.report.timings;
-  std::printf("  %-12s %8.2f %8.2f %7.2fx | %6.2f %6.2f %6.2f %6.2f %6.2f %6.2f %6.2f\n", label, run.wall_s,
-              run.cpu_s, baseline.wall_s / run.wall_s, t.layout_s, t.low_warp_s, t.gains_s, t.seams_s,
-              t.pieces_s, t.feed_s, t.blend_s);
+  const Fidelity f = Compare(run.report.panorama, source);
+  std::printf("  %-14s %7.2f %7.2f %6.2fx | %5.2f %5.2f %5.2f %6.2f %5.2f %5.2f %5.2f | %6.2f %6.2f%%\n",
+              label, run.wall_s, run.cpu_s, baseline.wall_s / run.wall_s, t.layout_s, t.low_warp_s, t.gains_s,
+              t.seams_s, t.pieces_s, t.feed_s, t.blend_s, f.psnr_db, 100.0 * f.occluded_fraction);
+}
+
+double PsnrBetween(const cv::Mat& a, const cv::Mat& b) {
+  cv::Mat a3, b3, both;
+  cv::cvtColor(a, a3, cv::COLOR_BGRA2BGR);
+  cv::cvtColor(b, b3, cv::COLOR_BGRA2BGR);
+  cv::Mat alpha_a, alpha_b;
+  cv::extractChannel(a, alpha_a, 3);
+  cv::extractChannel(b, alpha_b, 3);
+  both = alpha_a & alpha_b;
+  const double n = cv::norm(a3, b3, cv::NORM_L2SQR, both) / (3.0 * std::max(1, cv::countNonZero(both)));
+  return n > 0.0 ? 10.0 * std::log10(255.0 * 255.0 / n) : 1e9;
 }
 
 } // namespace
@@ -122,9 +163,11 @@ int main(int argc, char** argv) {
   cv::resize(full, panorama, cv::Size(4096, 2048), 0, 0, cv::INTER_AREA);
   const std::vector<ViewSet> sets = {MakeSet(panorama, "99 x 320x180", 320, 180, 300.0, 11, 9, 1),
                                      MakeSet(panorama, "10 x 640x360", 640, 360, 600.0, 5, 2, 2)};
-  std::printf("ComposePanorama, seconds (fastest of %d); baseline: one thread\n", repeats);
-  std::printf("  %-12s %8s %8s %8s | %6s %6s %6s %6s %6s %6s %6s\n", "run", "wall", "cpu", "speed", "layout",
-              "lowres", "gains", "seams", "pieces", "feed", "blend");
+  std::printf("ComposePanorama, seconds (fastest of %d); baseline: one thread. PSNR and pixels more than 40\n"
+              "levels off (occluders left) are against the source panorama, over the covered pixels\n",
+              repeats);
+  std::printf("  %-14s %7s %7s %7s | %5s %5s %5s %6s %5s %5s %5s | %6s %7s\n", "run", "wall", "cpu", "speed",
+              "lay", "low", "gains", "seams", "piece", "feed", "blend", "PSNR", ">40lv");
   for (const ViewSet& set : sets) {
     const Run one = Compose(set, 1, repeats);
     const Run all = Compose(set, threads, repeats);
@@ -132,10 +175,16 @@ int main(int argc, char** argv) {
     const cv::Mat& b = all.report.panorama;
     const double max_diff = a.size() == b.size() ? cv::norm(a, b, cv::NORM_INF) : -1.0;
     std::printf("%s: panorama %dx%d\n", set.name.c_str(), a.cols, a.rows);
-    PrintRun("1 thread", one, one);
-    PrintRun(threads == 0 ? "all cores" : "--threads", all, one);
+    PrintRun("1 thread", one, one, panorama);
+    PrintRun(threads == 0 ? "all cores" : "--threads", all, one, panorama);
     std::printf("  identical panoramas: %s (max difference %.0f)\n", max_diff == 0.0 ? "yes" : "NO",
                 max_diff);
+    // The trade-off of a coarser seam grid: seams at half the resolution (a quarter of the megapixels).
+    const double view_mp = set.intrinsics.width * set.intrinsics.height * 1e-6;
+    const Run coarse = Compose(set, threads, repeats, std::min(0.1, view_mp) / 4.0);
+    PrintRun("half-res seams", coarse, one, panorama);
+    std::printf("  half-res seams against the default: PSNR %.2f dB\n",
+                PsnrBetween(coarse.report.panorama, all.report.panorama));
   }
   return 0;
 }

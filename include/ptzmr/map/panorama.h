@@ -11,7 +11,8 @@
 //  3. Exposure: one gain per view by least squares on the mean intensities of overlaps with a prior
 //     pulling gains to 1 (Brown & Lowe, IJCV 2007, §6, the model of OpenCV's GainCompensator, but
 //     with σ_g = 1 instead of 0.1, which would leave ~10 % of an exposure step uncorrected).
-//  4. Seams: at a low resolution (seam_megapix per view), by graph cut on colour and gradient
+//  4. Seams: at a low resolution (seam_megapix per view, at most seam_total_megapix over all views), by graph
+//  cut on colour and gradient
 //     (cv::detail::GraphCutSeamFinder), Voronoi, or none; a view's doubtful pixels (occluders its
 //     frames could not agree on) are left to another view that saw them with confidence.
 //  5. Blend: multi-band (cv::detail::MultiBandBlender, Burt & Adelson 1983), or feather.
@@ -45,6 +46,11 @@ struct PanoramaOptions {
   double blend_strength = 5.0;
   // Resolution (megapixels per view) at which gains and seams are found.
   double seam_megapix = 0.1;
+  // Cap on that grid summed over all views' footprints (megapixels; 0 = none): the pairwise seam cuts
+  // cost about the summed overlaps, so many views are cut on a coarser grid. 2 leaves 10 views of
+  // 640x360 at seam_megapix and cuts 99 views of 320x180 at about half their resolution (4.8x less
+  // time, the same fidelity to the scene: ptzmr_panorama_bench).
+  double seam_total_megapix = 2.0;
   // Interpolation of the warp (cv::INTER_LINEAR, cv::INTER_CUBIC, cv::INTER_LANCZOS4).
   int interpolation = 2; // cv::INTER_CUBIC
   // Threads for the warps and seams (0 = hardware concurrency); the result does not depend on it.
