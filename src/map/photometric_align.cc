@@ -184,6 +184,12 @@ Eigen::Vector3d PixelUnits(const PtzPose& pose, const CameraIntrinsics& intrinsi
   return {pose.focal_px, pose.focal_px, 0.5 * intrinsics.width};
 }
 
+// Pixels over which Gaussian-blurred white noise stays correlated: (Σk)²/Σk² = 4πσ² for a 2-D
+// Gaussian kernel of σ (at least one pixel). Sums over blurred pixels count one observation this often.
+double BlurCorrelationArea(double blur_sigma_px) {
+  return std::max(1.0, 4.0 * 3.14159265358979 * blur_sigma_px * blur_sigma_px);
+}
+
 // The residuals of one level at one pose: per (target pixel, reference) the residual and Jacobian.
 struct Sample {
   int pixel = 0, reference = 0;
@@ -202,8 +208,10 @@ struct Alignment {
 class Aligner {
 public:
   Aligner(const std::vector<Level>& target, const std::vector<std::vector<Level>>& references,
-          const std::vector<PtzPose>& reference_poses, const PhotometricAlignOptions& options)
-      : target_(target), references_(references), reference_poses_(reference_poses), options_(options) {}
+          const std::vector<PtzPose>& reference_poses, const PhotometricAlignOptions& options,
+          const FocalPrior& focal_prior)
+      : target_(target), references_(references), reference_poses_(reference_poses), options_(options),
+        focal_prior_(focal_prior) {}
 
   // Residuals of level k at (pose, gains, offsets); `seen` (optional) counts target pixels seen.
   std::vector<Sample> Residuals(std::size_t k, const Alignment& a, std::vector<char>* seen) const {
@@ -278,6 +286,22 @@ public:
             hessian(index[p], index[q]) += weight * jac[p] * jac[q];
         }
       }
+      // The focal prior, in the data term's units (its cost scaled by the residual variance) and
+      // counted as often as the data term counts each independent observation: the blur makes
+      // neighbouring residuals one observation (BlurCorrelationArea) and a pixel seen by several
+      // references repeats its own noise; without this the prior is outweighed by far.
+      if (focal_prior_.active) {
+        std::vector<char> seen(static_cast<std::size_t>(t.image.cols * t.image.rows), 0);
+        double distinct = 0.0;
+        for (const Sample& s : samples)
+          distinct +=
+              seen[static_cast<std::size_t>(s.pixel)] ? 0.0 : (seen[static_cast<std::size_t>(s.pixel)] = 1);
+        const double repeats = BlurCorrelationArea(options_.blur_sigma_px) *
+                               static_cast<double>(samples.size()) / std::max(distinct, 1.0);
+        const double weight = repeats * a->noise * a->noise / (focal_prior_.sigma * focal_prior_.sigma);
+        hessian(2, 2) += weight;
+        gradient[2] += weight * std::log(a->pose.focal_px / focal_prior_.focal_px);
+      }
       // A little damping keeps a reference without samples, or a textureless target, solvable.
       for (Eigen::Index d = 0; d < hessian.rows(); ++d)
         hessian(d, d) = hessian(d, d) * (1.0 + 1e-6) + 1e-9;
@@ -321,6 +345,7 @@ private:
   const std::vector<std::vector<Level>>& references_;
   const std::vector<PtzPose>& reference_poses_;
   const PhotometricAlignOptions& options_;
+  const FocalPrior& focal_prior_;
 };
 
 std::string Fixed(double value, int digits) {
@@ -338,7 +363,8 @@ struct Texture {
   Eigen::Vector3d std_px = Eigen::Vector3d::Zero();
 };
 Texture TargetTexture(const Level& t, const PtzPose& pose, const CameraIntrinsics& intrinsics,
-                      const std::vector<char>* mask, int border, double gradient_noise, double noise) {
+                      const std::vector<char>* mask, int border, double gradient_noise, double noise,
+                      const FocalPrior& focal_prior, double blur_area) {
   Eigen::Matrix3d information = Eigen::Matrix3d::Zero(), noise_information = Eigen::Matrix3d::Zero();
   const Eigen::Matrix3d mount_from_cam = MountFromCam(pose.pan_rad, pose.tilt_rad);
   for (int y = border; y + border < t.image.rows; ++y) {
@@ -360,9 +386,16 @@ Texture TargetTexture(const Level& t, const PtzPose& pose, const CameraIntrinsic
   const Eigen::Matrix3d unit_inverse = PixelUnits(pose, intrinsics).cwiseInverse().asDiagonal();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(
       unit_inverse * (information - gradient_noise * noise_information) * unit_inverse);
-  const Eigen::Vector3d lambda = eigen.eigenvalues().cwiseMax(0.0);
+  const Eigen::Vector3d clamped = eigen.eigenvalues().cwiseMax(0.0);
   Texture texture;
-  texture.information = eigen.eigenvectors() * lambda.asDiagonal() * eigen.eigenvectors().transpose();
+  texture.information = eigen.eigenvectors() * clamped.asDiagonal() * eigen.eigenvectors().transpose();
+  // The prior's information on ln f in pixel units: σ²Λ⁻¹ then gives σ·W/2 for focal from it alone.
+  if (focal_prior.active) {
+    const double sigma_px = focal_prior.sigma * PixelUnits(pose, intrinsics)[2];
+    texture.information(2, 2) += blur_area * noise * noise / (sigma_px * sigma_px);
+  }
+  const Eigen::Vector3d lambda =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(texture.information).eigenvalues().cwiseMax(0.0);
   texture.isotropy = lambda[2] > 0.0 ? lambda[0] / lambda[2] : 0.0;
   if (lambda[0] > 1e-12 * std::max(lambda[2], 1e-300)) {
     const Eigen::Matrix3d covariance = noise * noise * texture.information.inverse();
@@ -399,6 +432,9 @@ void PhotometricAlignOptions::Check() const {
           "photometric alignment: max_std_px, max_start_spread_px must be positive");
   Require(border_px >= 1 && border_px <= 16, "photometric alignment: border_px must be 1..16");
   Require(num_threads >= 0, "photometric alignment: num_threads must not be negative");
+  Require(
+      focal_agreement > 0.0 && min_reading_noise > 0.0 && min_focal_prior_sigma > 0.0,
+      "photometric alignment: focal_agreement, min_reading_noise, min_focal_prior_sigma must be positive");
 }
 
 bool WarpToReference(const Eigen::Vector2d& target_pixel, const PtzPose& target, const PtzPose& reference,
@@ -429,10 +465,14 @@ bool PixelOfRay(const Eigen::Vector3d& ray_in_mount, const PtzPose& target,
 PhotometricAlignResult AlignPhotometric(const cv::Mat& target, const PtzPose& prior,
                                         const std::vector<PhotometricReference>& references,
                                         const CameraIntrinsics& intrinsics,
-                                        const PhotometricAlignOptions& options) {
+                                        const PhotometricAlignOptions& options,
+                                        const FocalPrior& focal_prior) {
   options.Check();
+  Require(!focal_prior.active || (focal_prior.focal_px > 0.0 && focal_prior.sigma > 0.0),
+          "photometric alignment: an active focal prior needs a positive focal and sigma");
   PhotometricAlignResult result;
   result.pose = prior;
+  result.focal_prior_used = focal_prior.active;
   if (!intrinsics.distortion.IsZero()) {
     result.reason = "lens distortion is not modelled by the alignment";
     return result;
@@ -447,8 +487,9 @@ PhotometricAlignResult AlignPhotometric(const cv::Mat& target, const PtzPose& pr
       GradientNoiseVariance(GreyFloat(target), options.blur_sigma_px, &result.image_noise);
   const double expected_noise = std::max(std::sqrt(2.0) * result.image_noise, options.min_noise_level);
   {
-    const Texture texture = TargetTexture(target_levels[0], prior, intrinsics, nullptr, options.border_px,
-                                          gradient_noise, expected_noise);
+    const Texture texture =
+        TargetTexture(target_levels[0], prior, intrinsics, nullptr, options.border_px, gradient_noise,
+                      expected_noise, focal_prior, BlurCorrelationArea(options.blur_sigma_px));
     result.information = texture.information, result.isotropy = texture.isotropy;
     result.std_px = texture.std_px;
     if (NoTexture(texture, options, &result.reason))
@@ -461,7 +502,7 @@ PhotometricAlignResult AlignPhotometric(const cv::Mat& target, const PtzPose& pr
     reference_levels.back().resize(target_levels.size());
     reference_poses.push_back(r.pose);
   }
-  const Aligner aligner(target_levels, reference_levels, reference_poses, options);
+  const Aligner aligner(target_levels, reference_levels, reference_poses, options, focal_prior);
   const Alignment a = aligner.Run(prior);
   result.pose = a.pose;
   result.iterations = a.iterations;
@@ -492,7 +533,8 @@ PhotometricAlignResult AlignPhotometric(const cv::Mat& target, const PtzPose& pr
   const double var_t = stt - st * st / std::max(n, 1.0), var_s = sss - ss * ss / std::max(n, 1.0);
   result.correlation = var_t > 1e-9 && var_s > 1e-9 ? (sts - st * ss / n) / std::sqrt(var_t * var_s) : 0.0;
   // The texture where the target overlaps the posed views.
-  const Texture texture = TargetTexture(t, a.pose, intrinsics, &seen, border, gradient_noise, a.noise);
+  const Texture texture = TargetTexture(t, a.pose, intrinsics, &seen, border, gradient_noise, a.noise,
+                                        focal_prior, BlurCorrelationArea(options.blur_sigma_px));
   result.information = texture.information, result.isotropy = texture.isotropy;
   result.std_px = texture.std_px;
   const double inf = std::numeric_limits<double>::infinity();

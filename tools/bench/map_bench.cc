@@ -81,6 +81,8 @@ double Median(std::vector<double> v) {
 
 // Aligned errors of the kept views (or of `only` among them; the pan offset is always the median
 // over all kept views, as the map's gauge is).
+bool verbose_photometric = false; // --photo-views: per-view errors of the photometric views
+
 Errors Evaluate(const Result& r, const std::vector<ptzmr::ViewPoseRow>& truth,
                 const std::vector<std::string>* only = nullptr) {
   std::vector<double> pan_diff;
@@ -178,8 +180,10 @@ Result RunPtzmr(const std::vector<cv::Mat>& images, const std::vector<std::strin
       sift_seconds, sift.detection_scale, report.pairwise_seconds, report.num_candidate_pairs,
       report.num_verified_pairs, report.refine_seconds, report.num_refined_pairs, report.num_refined_matches,
       report.bundle_seconds, report.bundle.num_matches, report.bundle.iterations, report.bundle.final_rms_px);
-  std::printf("ptzmr photometric: %d of %d left-out views posed (%.3f s)\n", photometric.posed,
-              photometric.attempted, photometric.seconds);
+  std::printf("ptzmr photometric: %d of %d left-out views posed, %d with a focal prior (%.3f s)\n",
+              photometric.posed, photometric.attempted, photometric.with_focal_prior, photometric.seconds);
+  for (const std::string& note : photometric.notes)
+    std::printf("ptzmr photometric %s\n", note.c_str());
   for (const ptzmr::DroppedView& d : report.dropped)
     std::printf("ptzmr dropped %s: %s\n", d.name.c_str(), d.reason.c_str());
   for (std::size_t i = 0; i < images.size(); ++i)
@@ -311,6 +315,14 @@ void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_
       std::printf("%-12s %3d/%-3zu %9s %9s %10.5f %10.5f %10.5f %10.5f %10.4f %10.4f\n", " photometric",
                   p.compared, images.size(), "", "", p.median_pan, p.max_pan, p.median_tilt, p.max_tilt,
                   p.median_focal, p.max_focal);
+      if (verbose_photometric) {
+        for (const std::string& name : r.photometric) {
+          const std::vector<std::string> one{name};
+          const Errors v = Evaluate(r, truth_rows, &one);
+          std::printf("  %-10s %29s %10.5f %10s %10.5f %10s %10.4f\n", name.c_str(), "", v.max_pan, "",
+                      v.max_tilt, "", v.max_focal);
+        }
+      }
     }
   }
   for (std::size_t k = 1; k < results.size(); ++k) {
@@ -350,6 +362,10 @@ int main(int argc, char** argv) {
   app.add_option("--photo-blur", map.photometric.blur_sigma_px,
                  "ptzmr: Gaussian smoothing of the photometric alignment's finest level, px")
       ->capture_default_str();
+  app.add_flag("--photo-views", verbose_photometric,
+               "ptzmr: print the errors of each photometrically posed view below its row");
+  app.add_flag("!--no-photo-focal-prior", map.photometric.focal_prior,
+               "ptzmr: align left-out views without the focal prior from the posed views around them");
   app.add_option("--photo-refs", map.photometric.max_references,
                  "ptzmr: posed views a left-out view is aligned against (nearest first)")
       ->capture_default_str();

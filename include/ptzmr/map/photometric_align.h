@@ -20,6 +20,14 @@
 //     predicted standard deviations σ²Λ⁻¹ are small — a white wall or a pure gradient sky fails here;
 //   - starts a few pixels apart converge to the same pose (noise gradients look like information to
 //     Λ but do not attract the solution).
+//
+// Focal prior (FocalPrior): a mapping sweep is taken at one zoom, so the posed views around the target
+// tell its focal length far better than its own reading (3 % noise). A view whose texture is a band
+// along one edge fixes ln f only weakly, and that error leaks into tilt and pan through the
+// off-diagonal of Λ. The Gaussian term (ln f − μ)²/(2σ²) is added to the Gauss–Newton cost (scaled
+// by the residual variance like the data term, i.e. noise²/σ² on the ln f diagonal of the normal
+// equations) and, in pixel units, noise²/(σ·W/2)² to the ln f diagonal of Λ before its isotropy and
+// predicted σ are judged: the prior fixes focal, never pan or tilt, so a gradient sky still fails.
 #pragma once
 
 #include "ptzmr/geometry/camera.h"
@@ -51,8 +59,23 @@ struct PhotometricAlignOptions {
   double start_offset_px = 2.0;      // the extra starts: prior ± this in pan and tilt
   double max_start_spread_px = 0.05; // the starts' final poses agree within this
   int num_threads = 0;               // PoseLeftOutViews: views aligned in parallel; 0 = hardware concurrency
+  // PoseLeftOutViews: a focal prior from the reference views (see FocalPrior) when the target's focal
+  // reading agrees with theirs within focal_agreement × the readings' noise (the robust spread of
+  // ln(reading / estimate) over the feature-posed views, floored at min_reading_noise); σ of the
+  // prior: the references' spread of ln focal (MAD), floored at min_focal_prior_sigma.
+  bool focal_prior = true;
+  double focal_agreement = 3.0;
+  double min_reading_noise = 0.002;    // relative
+  double min_focal_prior_sigma = 5e-4; // relative (0.05 %)
 
   void Check() const; // throws Error
+};
+
+// A Gaussian prior on the target's ln focal (inactive by default).
+struct FocalPrior {
+  bool active = false;
+  double focal_px = 0.0; // centre (exp of μ)
+  double sigma = 0.0;    // σ of ln focal (relative)
 };
 
 // A posed view: the grey image (CV_8U, CV_32F, or CV_32FC3 of RefinementImage whose channel 0 is
@@ -75,6 +98,7 @@ struct PhotometricAlignResult {
   double isotropy = 0.0;
   Eigen::Vector3d std_px = Eigen::Vector3d::Zero(); // predicted σ of pan, tilt, focal in pixels
   double start_spread_px = 0.0;
+  bool focal_prior_used = false; // the FocalPrior was active (its share is in `information`)
 };
 
 // Aligns `target` (same image types as references) starting from `prior`. The intrinsics must have
@@ -83,7 +107,8 @@ struct PhotometricAlignResult {
 PhotometricAlignResult AlignPhotometric(const cv::Mat& target, const PtzPose& prior,
                                         const std::vector<PhotometricReference>& references,
                                         const CameraIntrinsics& intrinsics,
-                                        const PhotometricAlignOptions& options);
+                                        const PhotometricAlignOptions& options,
+                                        const FocalPrior& focal_prior = {});
 
 // --- The warp and its analytic Jacobians (public for the tests) ---
 // Parameters are (pan_rad, tilt_rad, ln focal_px) of the target.
@@ -105,6 +130,7 @@ bool PixelOfRay(const Eigen::Vector3d& ray_in_mount, const PtzPose& target,
 struct PhotometricPosingReport {
   int attempted = 0;                    // left-out views with pan and tilt readings
   int posed = 0;                        // of which posed photometrically
+  int with_focal_prior = 0;             // of the posed, aligned with a focal prior
   std::vector<std::string> posed_views; // their names
   std::vector<std::string> notes;       // per posed view: references, predicted sigma, correlation, ...
   double seconds = 0.0;
@@ -112,10 +138,12 @@ struct PhotometricPosingReport {
 
 // Every view that EstimateViewPoses left out and that has pan and tilt readings (focal: its reading,
 // else the median of the posed views) is aligned against the posed views (their images: views[i].image,
-// RefinementImage()s) near its reading, in passes until no more views are posed (the views of a pass
-// in parallel; a view posed in one pass is a reference in the next). Posed views become kept in `poses`
-// (pose, initial pose = the reading) and leave poses->dropped; the others keep their reason with the
-// alignment's appended. Does nothing with lens distortion.
+// RefinementImage()s) near its reading — the feature-posed ones only, photometrically posed ones only
+// where no feature-posed view overlaps (chained alignments add their errors up) — with a focal prior
+// from those references where its focal reading agrees with theirs (options.focal_prior), in passes until no
+// more views are posed (the views of a pass in parallel; a view posed in one pass is a reference in the
+// next). Posed views become kept in `poses` (pose, initial pose = the reading) and leave poses->dropped; the
+// others keep their reason with the alignment's appended. Does nothing with lens distortion.
 PhotometricPosingReport PoseLeftOutViews(const std::vector<ViewFeatures>& views,
                                          const CameraIntrinsics& intrinsics,
                                          const PhotometricAlignOptions& options, ViewPosesReport* poses);
