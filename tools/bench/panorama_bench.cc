@@ -1,7 +1,8 @@
 // Panorama benchmark (stage 3 of `ptzmr map`, panorama.h): ComposePanorama on views rendered from a
-// real panorama, on one thread (the baseline: the sequential loops of OpenCV's stitching_detailed)
-// and on all cores, side by side in one run, with the sub-stage times and whether the two panoramas
-// are identical (they must be: the parallel seam cuts keep each piece's pairs in order).
+// real panorama, side by side in one run: the baseline without the cap on the seam grid on one thread
+// (the sequential loops of OpenCV's stitching_detailed), then the default on one thread and on all
+// cores, with the sub-stage times, whether the last two are identical (they must be: the parallel
+// seam cuts keep each piece's pairs in order), and the fidelity of each to the source panorama.
 // Sets: 99 views of 320×180 (a dense grid, as the map bench's 99-view set) and 10 views of 640×360.
 // Every view has a different exposure and an occluder of its own (a single-frame background), so that
 // the seams have choices to make. Build Release; run alone.
@@ -72,10 +73,10 @@ double ProcessCpuSeconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-Run Compose(const ViewSet& set, int threads, int repeats, double seam_megapix = 0.1) {
+Run Compose(const ViewSet& set, int threads, int repeats, double seam_total_megapix) {
   ptzmr::PanoramaOptions options;
   options.num_threads = threads;
-  options.seam_megapix = seam_megapix;
+  options.seam_total_megapix = seam_total_megapix;
   Run best;
   for (int k = 0; k < repeats; ++k) {
     const double cpu0 = ProcessCpuSeconds();
@@ -134,7 +135,7 @@ double PsnrBetween(const cv::Mat& a, const cv::Mat& b) {
   cv::extractChannel(b, alpha_b, 3);
   both = alpha_a & alpha_b;
   const double n = cv::norm(a3, b3, cv::NORM_L2SQR, both) / (3.0 * std::max(1, cv::countNonZero(both)));
-  return n > 0.0 ? 10.0 * std::log10(255.0 * 255.0 / n) : 1e9;
+  return n > 0.0 ? 10.0 * std::log10(255.0 * 255.0 / n) : INFINITY;
 }
 
 } // namespace
@@ -163,28 +164,28 @@ int main(int argc, char** argv) {
   cv::resize(full, panorama, cv::Size(4096, 2048), 0, 0, cv::INTER_AREA);
   const std::vector<ViewSet> sets = {MakeSet(panorama, "99 x 320x180", 320, 180, 300.0, 11, 9, 1),
                                      MakeSet(panorama, "10 x 640x360", 640, 360, 600.0, 5, 2, 2)};
-  std::printf("ComposePanorama, seconds (fastest of %d); baseline: one thread. PSNR and pixels more than 40\n"
+  std::printf("ComposePanorama, seconds (fastest of %d); baseline: no seam cap, one thread. PSNR and pixels "
+              "more than 40\n"
               "levels off (occluders left) are against the source panorama, over the covered pixels\n",
               repeats);
   std::printf("  %-14s %7s %7s %7s | %5s %5s %5s %6s %5s %5s %5s | %6s %7s\n", "run", "wall", "cpu", "speed",
               "lay", "low", "gains", "seams", "piece", "feed", "blend", "PSNR", ">40lv");
   for (const ViewSet& set : sets) {
-    const Run one = Compose(set, 1, repeats);
-    const Run all = Compose(set, threads, repeats);
+    // Baseline: no cap on the seam grid, one thread (the output and loop order of the code before the
+    // cap and the parallel cuts).
+    const double cap = ptzmr::PanoramaOptions{}.seam_total_megapix;
+    const Run base = Compose(set, 1, repeats, 0.0);
+    const Run one = Compose(set, 1, repeats, cap);
+    const Run all = Compose(set, threads, repeats, cap);
     const cv::Mat& a = one.report.panorama;
     const cv::Mat& b = all.report.panorama;
     const double max_diff = a.size() == b.size() ? cv::norm(a, b, cv::NORM_INF) : -1.0;
     std::printf("%s: panorama %dx%d\n", set.name.c_str(), a.cols, a.rows);
-    PrintRun("1 thread", one, one, panorama);
-    PrintRun(threads == 0 ? "all cores" : "--threads", all, one, panorama);
-    std::printf("  identical panoramas: %s (max difference %.0f)\n", max_diff == 0.0 ? "yes" : "NO",
-                max_diff);
-    // The trade-off of a coarser seam grid: seams at half the resolution (a quarter of the megapixels).
-    const double view_mp = set.intrinsics.width * set.intrinsics.height * 1e-6;
-    const Run coarse = Compose(set, threads, repeats, std::min(0.1, view_mp) / 4.0);
-    PrintRun("half-res seams", coarse, one, panorama);
-    std::printf("  half-res seams against the default: PSNR %.2f dB\n",
-                PsnrBetween(coarse.report.panorama, all.report.panorama));
+    PrintRun("no cap, 1 thr", base, base, panorama);
+    PrintRun("1 thread", one, base, panorama);
+    PrintRun(threads == 0 ? "all cores" : "--threads", all, base, panorama);
+    std::printf("  1 thread and parallel identical: %s (max difference %.0f); against no cap: PSNR %.2f dB\n",
+                max_diff == 0.0 ? "yes" : "NO", max_diff, PsnrBetween(base.report.panorama, b));
   }
   return 0;
 }

@@ -11,10 +11,10 @@
 //  3. Exposure: one gain per view by least squares on the mean intensities of overlaps with a prior
 //     pulling gains to 1 (Brown & Lowe, IJCV 2007, §6, the model of OpenCV's GainCompensator, but
 //     with σ_g = 1 instead of 0.1, which would leave ~10 % of an exposure step uncorrected).
-//  4. Seams: at a low resolution (seam_megapix per view, at most seam_total_megapix over all views), by graph
-//  cut on colour and gradient
-//     (cv::detail::GraphCutSeamFinder), Voronoi, or none; a view's doubtful pixels (occluders its
-//     frames could not agree on) are left to another view that saw them with confidence.
+//  4. Seams: at a low resolution (seam_megapix per view, at most seam_total_megapix over all views),
+//     by graph cut on colour and gradient (cv::detail::GraphCutSeamFinder), Voronoi, or none; a view's
+//     doubtful pixels (occluders its frames could not agree on) are left to another view that saw
+//     them with confidence.
 //  5. Blend: multi-band (cv::detail::MultiBandBlender, Burt & Adelson 1983), or feather.
 // The work is done on the covered part of the panorama only (a canvas starting in the largest pan
 // gap), each view on its own bounding box (its pieces); the result is the full sphere, alpha 0 where no
