@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -135,7 +136,7 @@ double PsnrBetween(const cv::Mat& a, const cv::Mat& b) {
   cv::extractChannel(b, alpha_b, 3);
   both = alpha_a & alpha_b;
   const double n = cv::norm(a3, b3, cv::NORM_L2SQR, both) / (3.0 * std::max(1, cv::countNonZero(both)));
-  return n > 0.0 ? 10.0 * std::log10(255.0 * 255.0 / n) : INFINITY;
+  return n > 0.0 ? 10.0 * std::log10(255.0 * 255.0 / n) : std::numeric_limits<double>::infinity();
 }
 
 } // namespace
