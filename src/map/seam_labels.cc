@@ -37,20 +37,25 @@ private:
 bool ExpandOnce(const SeamLabelProblem& problem, const Seams& seams, const std::vector<cv::Point>& pixels,
                 const cv::Mat& index, int alpha, cv::Mat* labels) {
   const int n = static_cast<int>(pixels.size());
+  const cv::Mat& cost_alpha = problem.costs[static_cast<std::size_t>(alpha)];
+  // A move is worth a graph only if α is available somewhere in the part where it is not the label.
+  bool any_usable = false;
+  for (const cv::Point& p : pixels)
+    any_usable |= labels->at<uchar>(p) != alpha && cost_alpha.at<float>(p) < kUnusableCost;
+  if (!any_usable)
+    return false;
   std::vector<double> cost0(pixels.size()), cost1(pixels.size());
   cv::detail::GCGraph<double> graph(static_cast<unsigned>(n), static_cast<unsigned>(4 * n));
   for (int i = 0; i < n; ++i)
     graph.addVtx();
-  const cv::Mat& cost_alpha = problem.costs[static_cast<std::size_t>(alpha)];
   const cv::Size size = labels->size();
-  bool any_usable = false, any_edge = false;
+  bool any_edge = false;
   for (int i = 0; i < n; ++i) {
     const cv::Point p = pixels[static_cast<std::size_t>(i)];
     const int f = labels->at<uchar>(p);
     const double own = problem.costs[static_cast<std::size_t>(f)].at<float>(p);
     const float a = cost_alpha.at<float>(p);
     const bool usable = f != alpha && a < kUnusableCost;
-    any_usable |= usable;
     cost0[static_cast<std::size_t>(i)] += own;
     cost1[static_cast<std::size_t>(i)] += usable ? static_cast<double>(a) : (f == alpha ? own : 1e12);
     const cv::Point neighbours[4] = {{p.x + 1, p.y}, {p.x, p.y + 1}, {p.x - 1, p.y}, {p.x, p.y - 1}};
@@ -79,8 +84,6 @@ bool ExpandOnce(const SeamLabelProblem& problem, const Seams& seams, const std::
         graph.addEdges(i, j, w, 0.0), any_edge = true;
     }
   }
-  if (!any_usable)
-    return false;
   for (int i = 0; i < n; ++i) {
     const double c0 = cost0[static_cast<std::size_t>(i)], c1 = cost1[static_cast<std::size_t>(i)];
     const double base = std::min(c0, c1);

@@ -20,7 +20,7 @@ struct SeamLabelProblem {
   std::vector<cv::Mat> images; // CV_32FC3, one per label, all of one size
   std::vector<cv::Mat> costs;  // CV_32F, one per label: the data cost (≥ kUnusableCost: not available)
   cv::Mat region;              // CV_8U: the pixels to label; the others keep their label and are fixed
-  int max_cycles = 4;          // sweeps over all labels (it stops earlier when a sweep changes nothing)
+  int max_cycles = 2;          // sweeps over all labels (it stops earlier when a sweep changes nothing)
 };
 
 // *labels (CV_8U, the images' size): in, the initial labelling (usable labels in the region, fixed
