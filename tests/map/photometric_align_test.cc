@@ -34,9 +34,9 @@ cv::Mat Noisy(const cv::Mat& image, unsigned seed, double sigma = 1.5) {
   return out;
 }
 
-cv::Mat Render(double pan_deg, double tilt_deg, unsigned seed) {
+cv::Mat Render(double pan_deg, double tilt_deg, unsigned seed, double focal_px = kFocal) {
   const cv::Mat& panorama = testing::SharedPanorama("pannellum-examplepano.jpg");
-  return Noisy(RenderView(panorama, PtzPose::FromDegrees(pan_deg, tilt_deg, kFocal), kCamera), seed);
+  return Noisy(RenderView(panorama, PtzPose::FromDegrees(pan_deg, tilt_deg, focal_px), kCamera), seed);
 }
 
 // The posed neighbours of the sky view: the row below (60 % overlap as in the data set) and the
@@ -127,6 +127,12 @@ TEST(PhotometricAlign, GradientSkyIsLeftOut) {
   const PhotometricAlignResult r = AlignPhotometric(sky, prior, References(), kCamera, {});
   EXPECT_FALSE(r.success);
   EXPECT_NE(r.reason.find("no texture to align"), std::string::npos) << r.reason;
+  // A focal prior fixes focal, never pan: still left out.
+  FocalPrior focal_prior;
+  focal_prior.active = true, focal_prior.focal_px = kFocal, focal_prior.sigma = 5e-4;
+  const PhotometricAlignResult with = AlignPhotometric(sky, prior, References(), kCamera, {}, focal_prior);
+  EXPECT_FALSE(with.success);
+  EXPECT_NE(with.reason.find("no texture to align"), std::string::npos) << with.reason;
 }
 
 TEST(PhotometricAlign, NoReferenceIsLeftOutWithAReason) {
@@ -135,6 +141,97 @@ TEST(PhotometricAlign, NoReferenceIsLeftOutWithAReason) {
                        PtzPose::FromDegrees(kSkyPan, kSkyTilt, kFocal), {}, kCamera, {});
   EXPECT_FALSE(r.success);
   EXPECT_NE(r.reason.find("no posed view"), std::string::npos) << r.reason;
+}
+
+// The sky over the ridge at pan −168.75° (v000 of the 99-view set): the ridge is a band along the
+// bottom edge, so ln f is fixed only weakly (focal scaling there looks like tilt) and its error leaks
+// into tilt and pan. With the focal prior the posed views around give (their median focal 0.03 % off
+// truth, σ 0.05 % as on that set), the view is posed within 0.005° in pan and tilt from a prior off
+// by the readings' noise. Without it the information is too ill-conditioned to accept; accepted all
+// the same (thresholds opened), pan or tilt miss by more than 0.008° and focal by more than 0.05 %.
+TEST(PhotometricAlign, FocalPriorFixesABottomBandView) {
+  constexpr double kPan = -168.75;
+  std::vector<PhotometricReference> refs;
+  unsigned seed = 10;
+  for (const double dpan : {0.0, -22.5, 22.5})
+    refs.push_back({RefinementImage(Render(kPan + dpan, kSkyTilt - 13.2, ++seed)),
+                    PtzPose::FromDegrees(kPan + dpan, kSkyTilt - 13.2, kFocal)});
+  const cv::Mat target = RefinementImage(Render(kPan, kSkyTilt, 1));
+  FocalPrior focal_prior;
+  focal_prior.active = true, focal_prior.focal_px = kFocal * 1.0003, focal_prior.sigma = 5e-4;
+  for (const double dfocal : {0.03, -0.03}) {
+    const PtzPose reading = PtzPose::FromDegrees(kPan + 0.4, kSkyTilt - 0.4, kFocal * (1.0 + dfocal));
+    const PhotometricAlignResult without = AlignPhotometric(target, reading, refs, kCamera, {});
+    EXPECT_FALSE(without.success);
+    EXPECT_NE(without.reason.find("no texture to align"), std::string::npos) << without.reason;
+    PhotometricAlignOptions open;
+    open.min_isotropy = 1e-4, open.max_std_px = 1.0;
+    const PhotometricAlignResult loose = AlignPhotometric(target, reading, refs, kCamera, open);
+    ASSERT_TRUE(loose.success) << loose.reason;
+    EXPECT_GT(
+        std::max(std::abs(WrapDeg(loose.pose.pan_deg() - kPan)), std::abs(loose.pose.tilt_deg() - kSkyTilt)),
+        0.008);
+    EXPECT_GT(std::abs(loose.pose.focal_px / kFocal - 1.0), 5e-4);
+
+    PtzPose start = reading;
+    start.focal_px = focal_prior.focal_px; // as PoseLeftOutViews starts
+    const PhotometricAlignResult with = AlignPhotometric(target, start, refs, kCamera, {}, focal_prior);
+    ASSERT_TRUE(with.success) << with.reason;
+    EXPECT_TRUE(with.focal_prior_used);
+    EXPECT_NEAR(WrapDeg(with.pose.pan_deg() - kPan), 0.0, 0.005);
+    EXPECT_NEAR(with.pose.tilt_deg() - kSkyTilt, 0.0, 0.005);
+    EXPECT_NEAR(with.pose.focal_px / kFocal - 1.0, 0.0, 5e-4);
+  }
+}
+
+// The prior is given only where the view's focal reading agrees with the references' (within 3× the
+// readings' noise, estimated from the posed views): a view whose reading says another zoom (1.5×) is
+// aligned without it and posed at its own focal length; a view at the sweep's zoom gets it.
+TEST(PhotometricAlign, NoFocalPriorForAViewAtAnotherZoom) {
+  std::vector<ViewFeatures> views;
+  ViewPosesReport poses;
+  int index = 0;
+  const double reading_errors[] = {0.01, -0.02, 0.03};
+  for (const PhotometricReference& r : References()) {
+    views.push_back({"ref" + std::to_string(index),
+                     {},
+                     r.pose.pan_deg(),
+                     r.pose.tilt_deg(),
+                     kFocal * (1.0 + reading_errors[index]),
+                     r.image});
+    ++index;
+    poses.poses.push_back(r.pose);
+    poses.kept.push_back(true);
+  }
+  constexpr double kZoomed = 1.5 * kFocal, kZoomedTilt = kSkyTilt - 6.0;
+  views.push_back({"sky",
+                   {},
+                   kSkyPan + 0.4,
+                   kSkyTilt - 0.3,
+                   kFocal * 1.02,
+                   RefinementImage(Render(kSkyPan, kSkyTilt, 1))});
+  views.push_back({"zoomed",
+                   {},
+                   kSkyPan - 0.3,
+                   kZoomedTilt + 0.4,
+                   kZoomed * 1.01,
+                   RefinementImage(Render(kSkyPan, kZoomedTilt, 2, kZoomed))});
+  for (const int v : {3, 4}) {
+    poses.poses.push_back({});
+    poses.kept.push_back(false);
+    poses.dropped.push_back({v, views[static_cast<std::size_t>(v)].name, "featureless (0 SIFT features)"});
+  }
+  const PhotometricPosingReport report = PoseLeftOutViews(views, kCamera, {}, &poses);
+  ASSERT_EQ(report.posed, 2) << (poses.dropped.empty() ? "" : poses.dropped[0].reason);
+  EXPECT_EQ(report.with_focal_prior, 1);
+  for (std::size_t k = 0; k < report.posed_views.size(); ++k) {
+    const bool sky = report.posed_views[k] == "sky";
+    EXPECT_EQ(report.notes[k].find("no focal prior") == std::string::npos, sky) << report.notes[k];
+  }
+  EXPECT_NEAR(poses.poses[3].tilt_deg() - kSkyTilt, 0.0, 0.01);
+  EXPECT_NEAR(WrapDeg(poses.poses[4].pan_deg() - kSkyPan), 0.0, 0.01);
+  EXPECT_NEAR(poses.poses[4].tilt_deg() - kZoomedTilt, 0.0, 0.01);
+  EXPECT_NEAR(poses.poses[4].focal_px / kZoomed - 1.0, 0.0, 2e-3);
 }
 
 // The map builder's hook: a left-out view with readings becomes kept at the aligned pose and leaves
