@@ -265,6 +265,7 @@ cv::Mat ConsensusBackground(const std::vector<cv::Mat>& frames, const std::vecto
   // from the seeds kept. An own frame costs foreground_cost more where its mask has it.
   consensus_internal::ForegroundGrowth growth;
   growth.step = 0.5f * threshold; // within one occluder, noise and JPEG; its edge is a larger step
+  growth.gap_px = 8;              // a wheel's edge beyond its middle, which matches a dark shadow
   consensus_internal::ForegroundGrowth first_growth = growth;
   first_growth.reach_px = 16; // about a wheel's radius at the data sets' scale
   std::vector<cv::Mat> foreground(n_own);

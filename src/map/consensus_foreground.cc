@@ -55,24 +55,36 @@ bool JoinParts(const cv::Mat& alone, const cv::Mat& frame, const ForegroundGrowt
   cv::Mat near;
   cv::dilate(*mask, near, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
   cv::Mat part_of(mask->size(), CV_32S, cv::Scalar(-1));
-  std::vector<cv::Point> stack, members;
+  std::vector<cv::Point> members;
   bool joined = false;
   for (int y = 0; y < mask->rows; ++y) {
     for (int x = 0; x < mask->cols; ++x) {
       if (alone.at<uchar>(y, x) == 0 || mask->at<uchar>(y, x) != 0 || part_of.at<int>(y, x) >= 0)
         continue;
       members.assign(1, {x, y});
-      part_of.at<int>(y, x) = 1;
+      part_of.at<int>(y, x) = 0;
       bool touches = near.at<uchar>(y, x) != 0;
-      stack.assign(1, {x, y});
-      Flood(&stack, frame, step, [&](cv::Point q) {
-        if (alone.at<uchar>(q) == 0 || mask->at<uchar>(q) != 0 || part_of.at<int>(q) >= 0)
-          return false;
-        part_of.at<int>(q) = 1;
-        members.push_back(q);
-        touches |= near.at<uchar>(q) != 0;
-        return true;
-      });
+      // Breadth first, so that the gap (pixels since the last one of `alone`) is about the shortest.
+      std::vector<cv::Point> queue(1, {x, y});
+      for (std::size_t head = 0; head < queue.size(); ++head) {
+        const cv::Point p = queue[head];
+        const cv::Vec3b& here = frame.at<cv::Vec3b>(p);
+        const int gap = part_of.at<int>(p);
+        const cv::Point neighbours[4] = {{p.x + 1, p.y}, {p.x - 1, p.y}, {p.x, p.y + 1}, {p.x, p.y - 1}};
+        for (const cv::Point& q : neighbours) {
+          if (q.x < 0 || q.y < 0 || q.x >= frame.cols || q.y >= frame.rows || mask->at<uchar>(q) != 0 ||
+              part_of.at<int>(q) >= 0 || Step(frame.at<cv::Vec3b>(q), here) > step)
+            continue;
+          const int q_gap = alone.at<uchar>(q) != 0 ? 0 : gap + 1;
+          if (q_gap > growth.gap_px)
+            continue;
+          part_of.at<int>(q) = q_gap;
+          if (q_gap == 0)
+            members.push_back(q);
+          touches |= near.at<uchar>(q) != 0;
+          queue.push_back(q);
+        }
+      }
       if (!touches || static_cast<int>(members.size()) < growth.min_part_px)
         continue;
       for (const cv::Point& q : members)

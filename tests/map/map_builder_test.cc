@@ -230,15 +230,13 @@ void CheckEndToEnd(const std::string& panorama, std::uint32_t seed, bool occlude
     CheckNoOccluderLeft(panorama, views, tmp / "pano.png", poses, truth);
 }
 
-// Not reached on this panorama yet: its cars are large against the low views, and two of them often
-// overlap in two of a view's three frames: there the black wheels of both (or bodies of one colour)
-// agree and outvote the one clean frame, or no two frames agree. The per-frame foreground masks and
-// the seam labelling of the consensus (consensus.h) take the clean frame there: 1 blob of 34 px stays
-// where some frame saw the scene clean (12 of 20–700 px with the per-pixel mode and region scores;
-// the 10-view set of it, seed 3, stays at 0), a wheel whose middle matches the dark shadow it stands
-// on, so that its lower edge is a separate part. The occluder check runs on Puy de Sancy only.
-TEST(MapBuilder, EndToEndMedianTargetsPannellum) {
-  CheckEndToEnd("pannellum-examplepano.jpg", 5, false);
+// Pannellum's cars are large against the low views, and two of them often overlap in two of a view's
+// three frames: there the black wheels of both (or bodies of one colour) agree and outvote the one
+// clean frame, or no two frames agree. The per-frame foreground masks and the seam labelling of the
+// consensus (consensus.h) take the clean frame there (12 blobs of 20–700 px with the per-pixel mode
+// and region scores before them; the 10-view set of it, seed 3, stays at 0).
+TEST(MapBuilder, NoOccluderLeftInThePannellumPanorama) {
+  CheckEndToEnd("pannellum-examplepano.jpg", 5, true);
 }
 
 // The consensus backgrounds (consensus.h) remove what the per-view median keeps where two of a
