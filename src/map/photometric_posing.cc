@@ -63,7 +63,10 @@ FocalPrior PriorFromReferences(const std::vector<ViewFeatures>& views, const std
   }
   if (ln_readings.empty() || ln_focals.empty())
     return prior;
-  if (std::abs(std::log(reading) - MedianOf(ln_readings)) > options.focal_agreement * reading_noise)
+  // The difference of the target's reading and the median of n references' has σ √(1 + π/(2n)).
+  const double difference_noise =
+      reading_noise * std::sqrt(1.0 + 1.5707963267948966 / static_cast<double>(ln_readings.size()));
+  if (std::abs(std::log(reading) - MedianOf(ln_readings)) > options.focal_agreement * difference_noise)
     return prior;
   prior.active = true;
   prior.focal_px = std::exp(MedianOf(ln_focals));
@@ -192,8 +195,11 @@ PhotometricPosingReport PoseLeftOutViews(const std::vector<ViewFeatures>& views,
                                                Fixed(100.0 * task.focal_prior.sigma, 3) + " %"
                                          : "no focal prior";
       report.with_focal_prior += task.focal_prior.active ? 1 : 0;
-      report.notes.push_back(views[v].name + ": " + std::to_string(task.references.size()) + " references, " +
-                             prior_note + ", sigma " + Fixed(result.std_px.maxCoeff(), 3) + " px, isotropy " +
+      std::string names;
+      for (const int u : task.references)
+        names += (names.empty() ? "" : " ") + views[static_cast<std::size_t>(u)].name;
+      report.notes.push_back(views[v].name + ": references " + names + ", " + prior_note + ", sigma " +
+                             Fixed(result.std_px.maxCoeff(), 3) + " px, isotropy " +
                              Fixed(result.isotropy, 4) + ", correlation " + Fixed(result.correlation, 3) +
                              ", start spread " + Fixed(result.start_spread_px, 3) + " px");
       ++report.posed;

@@ -81,7 +81,7 @@ double Median(std::vector<double> v) {
 
 // Aligned errors of the kept views (or of `only` among them; the pan offset is always the median
 // over all kept views, as the map's gauge is).
-bool verbose_photometric = false; // --photo-views: per-view errors of the photometric views
+bool verbose_photometric = false; // --photo-views: per-view errors
 
 Errors Evaluate(const Result& r, const std::vector<ptzmr::ViewPoseRow>& truth,
                 const std::vector<std::string>* only = nullptr) {
@@ -316,11 +316,14 @@ void RunDataset(const std::filesystem::path& dir, bool with_stitcher, bool with_
                   p.compared, images.size(), "", "", p.median_pan, p.max_pan, p.median_tilt, p.max_tilt,
                   p.median_focal, p.max_focal);
       if (verbose_photometric) {
-        for (const std::string& name : r.photometric) {
+        for (const auto& [name, pose] : r.poses) {
           const std::vector<std::string> one{name};
           const Errors v = Evaluate(r, truth_rows, &one);
-          std::printf("  %-10s %29s %10.5f %10s %10.5f %10s %10.4f\n", name.c_str(), "", v.max_pan, "",
-                      v.max_tilt, "", v.max_focal);
+          const bool photometric =
+              std::find(r.photometric.begin(), r.photometric.end(), name) != r.photometric.end();
+          std::printf("  %-10s %29s %10.5f %10s %10.5f %10s %10.4f\n",
+                      (name + (photometric ? " *" : "")).c_str(), "", v.max_pan, "", v.max_tilt, "",
+                      v.max_focal);
         }
       }
     }
@@ -363,7 +366,7 @@ int main(int argc, char** argv) {
                  "ptzmr: Gaussian smoothing of the photometric alignment's finest level, px")
       ->capture_default_str();
   app.add_flag("--photo-views", verbose_photometric,
-               "ptzmr: print the errors of each photometrically posed view below its row");
+               "ptzmr: print the errors of every view below the rows (* = posed photometrically)");
   app.add_flag("!--no-photo-focal-prior", map.photometric.focal_prior,
                "ptzmr: align left-out views without the focal prior from the posed views around them");
   app.add_option("--photo-refs", map.photometric.max_references,
