@@ -34,7 +34,7 @@ struct TrackCliOptions {
   std::string mode = "auto";
   std::string backend = "auto";
   bool no_klt = false;
-  int sift_every = 10;
+  int sift_every = ptzmr::TrackerOptions{}.sift_every_frames;
   int max_features = 2000;
   double read_timeout_s = 5.0;
   int max_reconnects = 5;
@@ -226,7 +226,8 @@ void AddTrackCommand(CLI::App& app) {
       ->check(CLI::IsMember({"auto", "ffmpeg", "gstreamer"}))
       ->capture_default_str();
   sub->add_flag("--no-klt", opts->no_klt, "SIFT on every frame (the seed paper's method; slow)");
-  sub->add_option("--sift-every", opts->sift_every, "A SIFT frame at least every N frames")
+  sub->add_option("--sift-every", opts->sift_every,
+                  "Full-frame detection at least every N frames (safety; also when needed)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   sub->add_option("--max-features", opts->max_features, "SIFT features per frame")
