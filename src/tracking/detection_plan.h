@@ -7,13 +7,14 @@
 //    margin grows; after a zoom out, all four grow. A margin that has grown by strip_trigger of the
 //    frame's size since the last detection asks for SIFT on that side's strip only (plus a border for
 //    SIFT's support), whose features are matched to the key-rays seen there;
-//  - a full-frame detection only when the followed set is weak (fewer than min_klt_points), on the
-//    long safety schedule (sift_every_frames), or when the strips would cover most of the frame;
-//  - after a zoom of klt_max_scale_change, the followed points are re-anchored in the current frame
-//    (their KLT positions there become the new anchor set) even with nothing to detect.
-// A detection job always carries the followed inliers of its frame: the detection thread solves them
-// with the new SIFT matches and returns the union as the next anchor set (one anchor frame, so one
-// warp).
+//  - a full-frame detection only when the followed set is weak (fewer than min_klt_points), after a
+//    zoom of klt_max_scale_change (SIFT scales that fit the frame again), when the camera has come to
+//    rest after a move (a still view is then posed on fresh SIFT positions, not on LK errors frozen
+//    while moving), on the long safety schedule (sift_every_frames), or when the strips would cover
+//    most of the frame.
+// A strip job carries the followed inliers of its frame: the detection thread solves them with the
+// strip's SIFT matches and returns the union as the next anchor set (one anchor frame, so one warp);
+// a full-frame job returns its own SIFT inliers only.
 #pragma once
 
 #include "detection_worker.h"
