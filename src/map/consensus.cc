@@ -192,11 +192,12 @@ cv::Mat ConsensusBackground(const std::vector<cv::Mat>& frames, const std::vecto
   cv::Mat region = cv::Mat::zeros(size, CV_8U);
   cv::Mat labels(size, CV_8U);
   cv::Mat out(size, CV_8UC3);
-  std::vector<cv::Mat> seeds(n_own), grow(n_own), alone(n_own);
+  std::vector<cv::Mat> seeds(n_own), grow(n_own), alone(n_own), supported(n_own);
   for (std::size_t k = 0; k < n_own; ++k) {
     seeds[k] = cv::Mat::zeros(size, CV_8U);
     grow[k] = cv::Mat::zeros(size, CV_8U);
     alone[k] = cv::Mat::zeros(size, CV_8U);
+    supported[k] = cv::Mat::zeros(size, CV_8U); // another sample agrees with own frame k
   }
 
   // Pass 1, per pixel: the data costs, the foreground seeds and growth pixels, and the region to
@@ -238,6 +239,7 @@ cv::Mat ConsensusBackground(const std::vector<cv::Mat>& frames, const std::vecto
                                                                                                      : 0;
           grow[k].ptr<uchar>(y)[x] = own_count[k] < static_cast<int>(n_own) ? 255 : 0;
           alone[k].ptr<uchar>(y)[x] = own_count[k] == 1 && n_own > 1 ? 255 : 0;
+          supported[k].ptr<uchar>(y)[x] = count[k] >= 2 ? 255 : 0;
         }
         float& neighbour_cost = problem.costs[neighbours].ptr<float>(y)[x];
         neighbour_cost = kUnusableCost;
@@ -349,8 +351,7 @@ cv::Mat ConsensusBackground(const std::vector<cv::Mat>& frames, const std::vecto
   // sample. It is doubtful where no own frame that another sample agrees with does.
   cv::Mat doubt = cv::Mat::zeros(size, CV_8U);
   cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
-    std::vector<Sample> samples(max_samples);
-    std::vector<int> count(max_samples), own_count(max_samples);
+    std::vector<Sample> samples(n_own);
     for (int y = rows.start; y < rows.end; ++y) {
       const uchar* in_region = problem.region.ptr<uchar>(y);
       const uchar* label = labels.ptr<uchar>(y);
@@ -359,13 +360,12 @@ cv::Mat ConsensusBackground(const std::vector<cv::Mat>& frames, const std::vecto
       for (int x = 0; x < size.width; ++x) {
         if (in_region[x] == 0)
           continue;
-        const std::size_t n = GatherSamples(frames, others, other_valid, y, x, &samples);
-        Agreement(samples, n, n_own, threshold, &count, &own_count);
+        GatherSamples(frames, {}, {}, y, x, &samples);
         const cv::Vec3f& chosen = problem.images[label[x]].ptr<cv::Vec3f>(y)[x];
         const Sample centre = {chosen[0], chosen[1], chosen[2]};
         bool confident = false;
         for (std::size_t k = 0; k < n_own; ++k)
-          confident |= count[k] >= 2 && Difference(samples[k], centre) <= threshold;
+          confident |= supported[k].ptr<uchar>(y)[x] != 0 && Difference(samples[k], centre) <= threshold;
         is_doubtful[x] = confident ? 0 : 255;
         Sample value = centre;
         MeanAgreeing(samples, 0, n_own, centre, threshold, &value);
