@@ -26,6 +26,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <opencv2/videoio.hpp>
+#include <string>
+#include <unistd.h>
 
 namespace {
 using namespace ptzmr;
@@ -199,7 +201,9 @@ int main(int argc, char** argv) {
   law.focal_max_px = 2000 * scale;
   const CommandedMotion motion(law, MakeCommandSchedule(law, frames / 25.0, seed));
   std::vector<PtzPose> truth;
-  const std::filesystem::path video = std::filesystem::temp_directory_path() / "ptzmr_tracker_bench.avi";
+  // One file per process: two benches at once must not write (and decode) each other's sequence.
+  const std::filesystem::path video =
+      std::filesystem::temp_directory_path() / ("ptzmr_tracker_bench." + std::to_string(getpid()) + ".avi");
   {
     cv::VideoWriter writer(video.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25.0,
                            {width, height});
