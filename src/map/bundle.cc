@@ -2,6 +2,7 @@
 
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/geometry/rotation.h"
+#include "ptzmr/map/focal_statistics.h"
 #include "ptzmr/util/error.h"
 
 #include <Eigen/Dense>
@@ -37,12 +38,65 @@ Eigen::Matrix3d DRotationZ(double a) {
   return m;
 }
 
-double Median(std::vector<double> values) {
-  if (values.empty())
-    return 0.0;
-  const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), mid, values.end());
-  return *mid;
+// The empirical-Bayes focal prior of BundleOptions, from the first round's solution.
+struct FocalPriorSet {
+  std::vector<bool> has_prior;   // per view
+  std::vector<double> weight_px; // per view
+  int count = 0;
+  double ln_mean = 0.0, sigma = 0.0;
+  double weight_px_all = 0.0; // from all matches
+};
+
+// Per-axis noise of residuals from their norms: the residual s · (ray_a − ray_b) is ≈ 2-D, and for
+// per-axis noise σ its norm has the median σ √(2 ln 2) (Rayleigh).
+double NoiseFromResidualNorms(const std::vector<double>& norms) {
+  return MedianOf(norms) / std::sqrt(2.0 * std::log(2.0));
+}
+
+// view_residuals_px: per view, the norms of its inlier matches' residuals after the first round.
+FocalPriorSet ComputeFocalPrior(const std::vector<std::array<double, 3>>& params,
+                                const std::vector<bool>& used,
+                                const std::vector<std::optional<double>>& focal_readings_px,
+                                const std::vector<std::vector<double>>& view_residuals_px,
+                                const std::vector<double>& residuals_px, const BundleOptions& options) {
+  FocalPriorSet prior;
+  prior.has_prior.assign(params.size(), false);
+  prior.weight_px.assign(params.size(), 0.0);
+  // The readings' noise: robust spread of ln(reading / estimate) (a common scale error cancels).
+  std::vector<double> ln_readings, reading_errors;
+  for (std::size_t v = 0; v < params.size(); ++v) {
+    if (!used[v] || !focal_readings_px[v] || !(*focal_readings_px[v] > 0.0))
+      continue;
+    ln_readings.push_back(std::log(*focal_readings_px[v]));
+    reading_errors.push_back(ln_readings.back() - params[v][2]);
+  }
+  if (reading_errors.size() < 3 || residuals_px.empty())
+    return prior;
+  const double reading_noise = std::max(RobustSpread(reading_errors), options.min_reading_noise);
+  const double median_ln_reading = MedianOf(ln_readings);
+  std::vector<double> ln_focals;
+  for (std::size_t v = 0; v < params.size(); ++v) {
+    if (!used[v] || !focal_readings_px[v] || !(*focal_readings_px[v] > 0.0))
+      continue;
+    if (FocalReadingAgrees(std::log(*focal_readings_px[v]), median_ln_reading, ln_readings.size(),
+                           reading_noise, options.focal_agreement)) {
+      prior.has_prior[v] = true;
+      ln_focals.push_back(params[v][2]);
+    }
+  }
+  if (static_cast<int>(ln_focals.size()) < options.min_focal_prior_views)
+    return prior;
+  prior.count = static_cast<int>(ln_focals.size());
+  prior.ln_mean = MedianOf(ln_focals);
+  prior.sigma = std::max(RobustSpread(ln_focals), options.min_focal_prior_sigma);
+  // Each view's weight: the noise of its own matches (they alone fix its focal), from all matches
+  // where it has too few for a median.
+  prior.weight_px_all = NoiseFromResidualNorms(residuals_px);
+  for (std::size_t v = 0; v < params.size(); ++v) {
+    prior.weight_px[v] =
+        view_residuals_px[v].size() >= 5 ? NoiseFromResidualNorms(view_residuals_px[v]) : prior.weight_px_all;
+  }
+  return prior;
 }
 
 } // namespace
@@ -54,6 +108,10 @@ void BundleOptions::Check() const {
   Require(max_iterations >= 1, "bundle adjustment: max_iterations must be at least 1");
   Require(num_threads >= 1, "bundle adjustment: num_threads must be at least 1");
   Require(anchor_view >= 0, "bundle adjustment: anchor_view must not be negative");
+  Require(focal_agreement > 0.0, "bundle adjustment: focal_agreement must be positive");
+  Require(min_reading_noise > 0.0, "bundle adjustment: min_reading_noise must be positive");
+  Require(min_focal_prior_sigma > 0.0, "bundle adjustment: min_focal_prior_sigma must be positive");
+  Require(min_focal_prior_views >= 3, "bundle adjustment: min_focal_prior_views must be at least 3");
 }
 
 bool PixelRayWithJacobians(const Eigen::Vector2d& pixel, const CameraIntrinsics& intrinsics,
@@ -152,16 +210,28 @@ bool RayMatchCost::Evaluate(double const* const* parameters, double* residuals, 
   return true;
 }
 
+bool FocalPriorCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  residuals[0] = scale_ * (parameters[0][2] - ln_mean_);
+  if (jacobians != nullptr && jacobians[0] != nullptr) {
+    jacobians[0][0] = 0.0;
+    jacobians[0][1] = 0.0;
+    jacobians[0][2] = scale_;
+  }
+  return true;
+}
+
 BundleReport BundleAdjust(const std::vector<PtzPose>& initial_poses, const CameraIntrinsics& intrinsics,
                           const std::vector<RayMatch>& matches, const BundleOptions& options,
-                          const std::vector<std::optional<double>>& pan_readings_deg,
-                          double initial_roll_rad) {
+                          const std::vector<std::optional<double>>& pan_readings_deg, double initial_roll_rad,
+                          const std::vector<std::optional<double>>& focal_readings_px) {
   options.Check();
   const int num_views = static_cast<int>(initial_poses.size());
   Require(num_views > 0, "bundle adjustment: no views");
   Require(options.anchor_view < num_views, "bundle adjustment: anchor_view out of range");
   Require(pan_readings_deg.empty() || static_cast<int>(pan_readings_deg.size()) == num_views,
           "bundle adjustment: pan_readings_deg must be empty or have one entry per view");
+  Require(focal_readings_px.empty() || static_cast<int>(focal_readings_px.size()) == num_views,
+          "bundle adjustment: focal_readings_px must be empty or have one entry per view");
   for (const RayMatch& m : matches) {
     Require(m.view_a >= 0 && m.view_a < num_views && m.view_b >= 0 && m.view_b < num_views &&
                 m.view_a != m.view_b,
@@ -182,6 +252,7 @@ BundleReport BundleAdjust(const std::vector<PtzPose>& initial_poses, const Camer
   BundleReport report;
   report.num_matches = static_cast<int>(matches.size());
   report.inlier.assign(matches.size(), true);
+  report.has_focal_prior.assign(initial_poses.size(), false);
   std::vector<bool> used(initial_poses.size(), false);
   for (const RayMatch& m : matches)
     used[static_cast<std::size_t>(m.view_a)] = used[static_cast<std::size_t>(m.view_b)] = true;
@@ -226,6 +297,9 @@ BundleReport BundleAdjust(const std::vector<PtzPose>& initial_poses, const Camer
   solver_options.parameter_tolerance = 1e-12;
   solver_options.logging_type = ceres::SILENT;
 
+  const bool want_focal_prior =
+      options.focal_prior && options.refine_focal && options.rounds >= 2 && !focal_readings_px.empty();
+  FocalPriorSet focal_prior;
   bool success = true;
   for (int round = 0; round < options.rounds; ++round) {
     ceres::Problem::Options problem_options;
@@ -248,6 +322,17 @@ BundleReport BundleAdjust(const std::vector<PtzPose>& initial_poses, const Camer
     }
     if (num_blocks == 0)
       break;
+    if (focal_prior.count > 0) {
+      for (int v = 0; v < num_views; ++v) {
+        double* block = params[static_cast<std::size_t>(v)].data();
+        const double weight_px = focal_prior.weight_px[static_cast<std::size_t>(v)];
+        if (focal_prior.has_prior[static_cast<std::size_t>(v)] && weight_px > 0.0 &&
+            problem.HasParameterBlock(block)) {
+          problem.AddResidualBlock(new FocalPriorCost(focal_prior.ln_mean, focal_prior.sigma, weight_px),
+                                   nullptr, block);
+        }
+      }
+    }
     for (int v = 0; v < num_views; ++v) {
       double* block = params[static_cast<std::size_t>(v)].data();
       if (!problem.HasParameterBlock(block))
@@ -288,6 +373,29 @@ BundleReport BundleAdjust(const std::vector<PtzPose>& initial_poses, const Camer
         changed = true;
       report.inlier[k] = keep;
     }
+    if (round == 0 && want_focal_prior) {
+      std::vector<double> residuals;
+      std::vector<std::vector<double>> view_residuals(params.size());
+      for (std::size_t k = 0; k < matches.size(); ++k) {
+        double r = 0.0;
+        if (report.inlier[k] && residual_px(matches[k], &r)) {
+          residuals.push_back(r);
+          view_residuals[static_cast<std::size_t>(matches[k].view_a)].push_back(r);
+          view_residuals[static_cast<std::size_t>(matches[k].view_b)].push_back(r);
+        }
+      }
+      focal_prior = ComputeFocalPrior(params, used, focal_readings_px, view_residuals, residuals, options);
+      if (!(focal_prior.weight_px_all > 0.0))
+        focal_prior.count = 0; // exact matches: the data fix every focal, a prior has no weight
+      if (focal_prior.count > 0) {
+        changed = true; // solve again with the prior
+        report.num_focal_priors = focal_prior.count;
+        report.focal_prior_px = std::exp(focal_prior.ln_mean);
+        report.focal_prior_sigma = focal_prior.sigma;
+        report.focal_prior_weight_px = focal_prior.weight_px_all;
+        report.has_focal_prior = focal_prior.has_prior;
+      }
+    }
     if (!changed)
       break;
   }
@@ -304,7 +412,7 @@ BundleReport BundleAdjust(const std::vector<PtzPose>& initial_poses, const Camer
   report.num_inliers = static_cast<int>(inlier_residuals.size());
   report.final_rms_px =
       inlier_residuals.empty() ? 0.0 : std::sqrt(sum / static_cast<double>(inlier_residuals.size()));
-  report.final_median_px = Median(inlier_residuals);
+  report.final_median_px = MedianOf(inlier_residuals);
 
   // Gauge: turn the whole set so that the median pan difference to the readings is 0.
   std::vector<double> differences;
@@ -312,7 +420,7 @@ BundleReport BundleAdjust(const std::vector<PtzPose>& initial_poses, const Camer
     if (used[v] && pan_readings_deg[v])
       differences.push_back(WrapRad(params[v][0] - DegToRad(*pan_readings_deg[v])));
   }
-  const double offset = Median(differences);
+  const double offset = MedianOf(differences);
   report.pan_offset_deg = RadToDeg(-offset);
   report.poses.resize(initial_poses.size());
   for (std::size_t v = 0; v < params.size(); ++v) {

@@ -1,6 +1,7 @@
 // PoseLeftOutViews (photometric_align.h): the map builder's use of the photometric alignment.
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/geometry/rotation.h"
+#include "ptzmr/map/focal_statistics.h"
 #include "ptzmr/map/photometric_align.h"
 #include "ptzmr/util/parallel.h"
 
@@ -28,21 +29,6 @@ Eigen::Vector3d Axis(const PtzPose& pose) {
   return MountFromCam(pose.pan_rad, pose.tilt_rad).col(2);
 }
 
-double MedianOf(std::vector<double> v) {
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
-
-// 1.4826 · median |v − median v|: the standard deviation for Gaussian data, robust to outliers.
-double RobustSpread(const std::vector<double>& v) {
-  const double median = MedianOf(v);
-  std::vector<double> deviations;
-  for (const double x : v)
-    deviations.push_back(std::abs(x - median));
-  return 1.4826 * MedianOf(deviations);
-}
-
 // The focal prior of a target whose focal reading is `reading` (0: none) from its references: the
 // sweep is at one zoom, so the references' robust focal (median of ln f, σ their MAD spread, floored)
 // tells the target's focal better than its own reading — but only when its reading agrees with the
@@ -63,10 +49,8 @@ FocalPrior PriorFromReferences(const std::vector<ViewFeatures>& views, const std
   }
   if (ln_readings.empty() || ln_focals.empty())
     return prior;
-  // The difference of the target's reading and the median of n references' has σ √(1 + π/(2n)).
-  const double difference_noise =
-      reading_noise * std::sqrt(1.0 + 1.5707963267948966 / static_cast<double>(ln_readings.size()));
-  if (std::abs(std::log(reading) - MedianOf(ln_readings)) > options.focal_agreement * difference_noise)
+  if (!FocalReadingAgrees(std::log(reading), MedianOf(ln_readings), ln_readings.size(), reading_noise,
+                          options.focal_agreement))
     return prior;
   prior.active = true;
   prior.focal_px = std::exp(MedianOf(ln_focals));

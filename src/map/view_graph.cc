@@ -313,11 +313,13 @@ ViewPosesReport EstimateViewPoses(const std::vector<ViewFeatures>& views, const 
     focal_estimates[static_cast<std::size_t>(b)].push_back(e.result.focal_b_px);
   }
   std::vector<PtzPose> initial(m);
-  std::vector<std::optional<double>> pan_readings(m);
+  std::vector<std::optional<double>> pan_readings(m), focal_readings(m);
   for (std::size_t i = 0; i < m; ++i) {
     const ViewFeatures& view = views[static_cast<std::size_t>(posed[i])];
     initial[i].focal_px = view.focal_px && *view.focal_px > 0.0 ? *view.focal_px : Median(focal_estimates[i]);
     pan_readings[i] = view.pan_deg;
+    if (view.focal_px && *view.focal_px > 0.0)
+      focal_readings[i] = view.focal_px; // the bundle's focal prior: which views are at the sweep's zoom
   }
 
   // Orientations: readings where present, chained along a maximum spanning tree elsewhere.
@@ -404,7 +406,8 @@ ViewPosesReport EstimateViewPoses(const std::vector<ViewFeatures>& views, const 
   const auto bundle_start = std::chrono::steady_clock::now();
   BundleOptions bundle_options = options.bundle;
   bundle_options.anchor_view = anchor;
-  report.bundle = BundleAdjust(initial, intrinsics, matches, bundle_options, pan_readings);
+  report.bundle =
+      BundleAdjust(initial, intrinsics, matches, bundle_options, pan_readings, 0.0, focal_readings);
   report.bundle_seconds = Seconds(bundle_start);
   if (!report.bundle.success)
     throw Error("bundle adjustment of the view poses failed: " + report.bundle.message);

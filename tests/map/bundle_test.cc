@@ -60,8 +60,9 @@ struct SyntheticRig {
   int num_outliers = 0;
 };
 
+// one_zoom: every view at 600 px (a mapping sweep), else 560–665 px.
 SyntheticRig MakeRig(double noise_px, double outlier_fraction, const LensDistortion& lens, double roll_rad,
-                     unsigned seed) {
+                     unsigned seed, bool one_zoom = false) {
   SyntheticRig rig;
   rig.intr.distortion = lens;
   std::mt19937 rng(seed);
@@ -70,7 +71,7 @@ SyntheticRig MakeRig(double noise_px, double outlier_fraction, const LensDistort
   for (int row = 0; row < 2; ++row) {
     for (int col = 0; col < 6; ++col) {
       rig.truth.push_back(PtzPose::FromDegrees(-60.0 + 24.0 * col + 3.0 * row, -5.0 + 18.0 * row,
-                                               560.0 + 15.0 * col + 30.0 * row));
+                                               one_zoom ? 600.0 : 560.0 + 15.0 * col + 30.0 * row));
     }
   }
   const Eigen::Matrix3d cam_from_rolled = RotationZ(roll_rad);
@@ -205,6 +206,168 @@ TEST(BundleAdjust, GaugeFollowsReadings) {
   }
 }
 
+TEST(FocalPriorCost, AnalyticJacobianMatchesFiniteDifferences) {
+  const FocalPriorCost cost(std::log(600.0), 5e-4, 0.3);
+  std::vector<double> view = {0.4, -0.1, std::log(603.0)};
+  const double* params[1] = {view.data()};
+  double jac[3], residual = 0.0;
+  double* jac_ptr[1] = {jac};
+  ASSERT_TRUE(cost.Evaluate(params, &residual, jac_ptr));
+  EXPECT_NEAR(residual, 0.3 * std::log(603.0 / 600.0) / 5e-4, 1e-9);
+  for (std::size_t c = 0; c < 3; ++c) {
+    const double h = 1e-6;
+    double plus = 0.0, minus = 0.0;
+    view[c] += h;
+    ASSERT_TRUE(cost.Evaluate(params, &plus, nullptr));
+    view[c] -= 2.0 * h;
+    ASSERT_TRUE(cost.Evaluate(params, &minus, nullptr));
+    view[c] += h;
+    EXPECT_NEAR(jac[c], (plus - minus) / (2.0 * h), 1e-6 * (1.0 + std::abs(jac[c]))) << "col " << c;
+  }
+}
+
+// A sweep at one zoom (12 views at 600 px with thousands of matches, 0.1 px noise) plus one extra
+// view that overlaps the rest only along its left edge, with `num_weak_matches` scene points matched
+// less precisely (0.3 px: little texture, as a sky view over a ridge).
+struct SweepWithWeakView {
+  SyntheticRig rig;
+  int weak = 12;
+  std::vector<PtzPose> initial;
+  std::vector<std::optional<double>> focal_readings;
+};
+
+SweepWithWeakView MakeSweepWithWeakView(const PtzPose& weak_truth, int num_weak_matches, unsigned seed) {
+  SweepWithWeakView sweep;
+  sweep.rig = MakeRig(0.1, 0.0, {}, 0.0, seed, true);
+  SyntheticRig& rig = sweep.rig;
+  rig.truth.push_back(weak_truth);
+  std::mt19937 rng(seed + 100);
+  std::normal_distribution<double> noise(0.0, 0.3), reading_noise(0.0, 0.03), angle_noise(0.0, DegToRad(0.3));
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  auto project = [&](int v, const Eigen::Vector3d& ray) {
+    const PtzPose& pose = rig.truth[static_cast<std::size_t>(v)];
+    return ProjectRayInMount(ray, pose, rig.intr);
+  };
+  int points = 0;
+  for (int attempt = 0; attempt < 100000 && points < num_weak_matches; ++attempt) {
+    const Eigen::Vector3d ray =
+        DirectionFromRayAngles({DegToRad(60.0 + 40.0 * unit(rng)), DegToRad(-30.0 + 50.0 * unit(rng))});
+    const Projection in_weak = project(sweep.weak, ray);
+    if (!in_weak.in_image)
+      continue;
+    bool matched = false;
+    for (int v = 0; v < sweep.weak; ++v) {
+      const Projection other = project(v, ray);
+      if (!other.in_image)
+        continue;
+      rig.matches.push_back({sweep.weak, v, in_weak.pixel + Eigen::Vector2d(noise(rng), noise(rng)),
+                             other.pixel + Eigen::Vector2d(noise(rng), noise(rng))});
+      matched = true;
+    }
+    points += matched ? 1 : 0;
+  }
+  // Start as the map builder does: focal lengths from the readings (3 % noise), angles 0.3° off.
+  for (std::size_t v = 0; v < rig.truth.size(); ++v) {
+    PtzPose start = rig.truth[v];
+    const double reading = rig.truth[v].focal_px * std::exp(reading_noise(rng));
+    sweep.focal_readings.push_back(reading);
+    start.focal_px = reading;
+    if (v != 0) { // view 0 holds the pan gauge: errors are plain differences to the truth
+      start.pan_rad += angle_noise(rng);
+      start.tilt_rad += angle_noise(rng);
+    }
+    sweep.initial.push_back(start);
+  }
+  return sweep;
+}
+
+BundleReport AdjustSweep(const SweepWithWeakView& sweep, bool focal_prior) {
+  BundleOptions options;
+  options.focal_prior = focal_prior;
+  return BundleAdjust(sweep.initial, sweep.rig.intr, sweep.rig.matches, options, {}, 0.0,
+                      sweep.focal_readings);
+}
+
+// The weak view (8 points along its left edge) has its focal weakly fixed, and its error leaks into
+// pan and tilt; the prior from the sweep pulls it in. Over 8 seeds: its focal error falls by more than
+// half in each, its angle error (pan and tilt, which the 8 points' own noise also moves) by a fifth
+// in RMS; the strong views follow the correction (through the weak view's matches) by < 2 % of it.
+TEST(BundleAdjust, FocalPriorPullsInAWeakView) {
+  double sum_sq_with = 0.0, sum_sq_without = 0.0;
+  for (const unsigned seed : {11u, 12u, 13u, 14u, 15u, 16u, 17u, 18u}) {
+    const SweepWithWeakView sweep = MakeSweepWithWeakView(PtzPose::FromDegrees(110.0, -5.0, 600.0), 8, seed);
+    const BundleReport with = AdjustSweep(sweep, true), without = AdjustSweep(sweep, false);
+    ASSERT_TRUE(with.success && without.success) << with.message << " / " << without.message;
+    const std::size_t w = static_cast<std::size_t>(sweep.weak);
+    // A reading 3 % off may fall outside 3× the spread that 13 views estimate: such a view gets none.
+    EXPECT_GE(with.num_focal_priors, 10) << "seed " << seed;
+    ASSERT_TRUE(with.has_focal_prior[w]) << "seed " << seed;
+    EXPECT_EQ(without.num_focal_priors, 0);
+    const PtzPose& truth = sweep.rig.truth[w];
+    const double focal_with = std::abs(with.poses[w].focal_px / truth.focal_px - 1.0);
+    const double focal_without = std::abs(without.poses[w].focal_px / truth.focal_px - 1.0);
+    const double angle_with = std::hypot(RadToDeg(with.poses[w].pan_rad - truth.pan_rad),
+                                         RadToDeg(with.poses[w].tilt_rad - truth.tilt_rad));
+    const double angle_without = std::hypot(RadToDeg(without.poses[w].pan_rad - truth.pan_rad),
+                                            RadToDeg(without.poses[w].tilt_rad - truth.tilt_rad));
+    sum_sq_with += angle_with * angle_with;
+    sum_sq_without += angle_without * angle_without;
+    const double weak_shift = std::abs(std::log(with.poses[w].focal_px / without.poses[w].focal_px));
+    double strong_shift = 0.0;
+    for (std::size_t v = 0; v < w; ++v)
+      strong_shift =
+          std::max(strong_shift, std::abs(std::log(with.poses[v].focal_px / without.poses[v].focal_px)));
+    std::printf(
+        "seed %u: weak view focal error %.4f %% -> %.4f %%, angle error %.5f -> %.5f deg, strong views "
+        "moved <= %.2g (prior %.3f px, sigma %.2g, w %.3f px)\n",
+        seed, 100.0 * focal_without, 100.0 * focal_with, angle_without, angle_with, strong_shift,
+        with.focal_prior_px, with.focal_prior_sigma, with.focal_prior_weight_px);
+    EXPECT_LT(focal_with, 0.5 * focal_without) << "seed " << seed;
+    EXPECT_LT(strong_shift, 0.02 * weak_shift) << "seed " << seed;
+  }
+  EXPECT_LT(std::sqrt(sum_sq_with), 0.8 * std::sqrt(sum_sq_without));
+}
+
+// Well-matched views (thousands of matches each) are not moved measurably by the prior: < 1e-4 %.
+TEST(BundleAdjust, FocalPriorLeavesWellMatchedViews) {
+  const SweepWithWeakView sweep = MakeSweepWithWeakView(PtzPose::FromDegrees(110.0, -5.0, 600.0), 0, 41);
+  const BundleReport with = AdjustSweep(sweep, true), without = AdjustSweep(sweep, false);
+  ASSERT_TRUE(with.success && without.success);
+  EXPECT_GE(with.num_focal_priors, 10); // the view without matches is not adjusted
+  for (std::size_t v = 0; v < 12; ++v) {
+    EXPECT_LT(std::abs(with.poses[v].focal_px / without.poses[v].focal_px - 1.0), 1e-6) << "view " << v;
+    EXPECT_LT(std::abs(with.poses[v].focal_px / 600.0 - 1.0), 3e-4) << "view " << v;
+  }
+}
+
+// A view whose reading says 1.5× zoom is not of the sweep's zoom: no prior, so its focal is the
+// matches' alone (the same as without the prior, up to the strong views' negligible shifts).
+TEST(BundleAdjust, FocalPriorSkipsAViewAtAnotherZoom) {
+  const SweepWithWeakView sweep = MakeSweepWithWeakView(PtzPose::FromDegrees(95.0, -5.0, 900.0), 40, 21);
+  const BundleReport with = AdjustSweep(sweep, true), without = AdjustSweep(sweep, false);
+  ASSERT_TRUE(with.success && without.success);
+  const std::size_t w = static_cast<std::size_t>(sweep.weak);
+  ASSERT_EQ(with.has_focal_prior.size(), w + 1);
+  EXPECT_FALSE(with.has_focal_prior[w]);
+  EXPECT_EQ(with.num_focal_priors, 12);
+  EXPECT_NEAR(with.focal_prior_px, 600.0, 0.3);
+  EXPECT_NEAR(with.poses[w].focal_px / without.poses[w].focal_px, 1.0, 1e-5);
+  EXPECT_NEAR(with.poses[w].focal_px / 900.0, 1.0, 0.01);
+}
+
+// Without focal readings (or with the prior off) there is no prior: nothing tells which views share
+// the sweep's zoom.
+TEST(BundleAdjust, NoFocalPriorWithoutReadings) {
+  const SweepWithWeakView sweep = MakeSweepWithWeakView(PtzPose::FromDegrees(110.0, -5.0, 600.0), 15, 31);
+  BundleOptions options;
+  const BundleReport report = BundleAdjust(sweep.initial, sweep.rig.intr, sweep.rig.matches, options);
+  ASSERT_TRUE(report.success);
+  EXPECT_EQ(report.num_focal_priors, 0);
+  std::vector<std::optional<double>> wrong_size(3, 600.0);
+  EXPECT_THROW(BundleAdjust(sweep.initial, sweep.rig.intr, sweep.rig.matches, options, {}, 0.0, wrong_size),
+               Error);
+}
+
 TEST(BundleAdjust, RejectsBadInput) {
   const CameraIntrinsics intr = CameraIntrinsics::Centered(640, 360);
   std::vector<PtzPose> poses(2, PtzPose{0.0, 0.0, 500.0});
@@ -215,6 +378,9 @@ TEST(BundleAdjust, RejectsBadInput) {
   BundleOptions bad;
   bad.rounds = 0;
   EXPECT_THROW(bad.Check(), Error);
+  BundleOptions bad_prior;
+  bad_prior.min_focal_prior_sigma = 0.0;
+  EXPECT_THROW(bad_prior.Check(), Error);
 }
 
 } // namespace

@@ -51,6 +51,24 @@ struct BundleOptions {
   // of (pan − reading) is 0: poses come out in the camera's own coordinates (CONVENTIONS §6).
   int anchor_view = 0;
   bool fix_anchor_tilt = false; // also fix the anchor's tilt (tilt is observable, but weakly so)
+  // Empirical-Bayes prior on ln f (a sweep is taken at one zoom). After the first round: μ = median
+  // ln f and σ = max(1.4826 · MAD, min_focal_prior_sigma) over the views at the sweep's zoom; from
+  // the second round on, each of them gets the residual w_v · (ln f_v − μ) / σ. A view is at the sweep's
+  // zoom when it has a focal reading that agrees with the median reading (FocalReadingAgrees,
+  // focal_statistics.h: within focal_agreement × the readings' noise, the robust spread of
+  // ln(reading / estimate) floored at min_reading_noise). A view without a reading gets no prior:
+  // nothing tells it was not zoomed (with no readings at all there is no prior). w_v is the per-axis
+  // noise of the view's own ray residuals (robust, first round's inliers; of all matches if it has
+  // < 5): the cost is then the negative log posterior (data / σ_px² + prior / σ²) times σ_px², a
+  // Gaussian prior in the pixel units of the matches that fix f_v. A view's shift towards μ is
+  // (w²/σ²) / (I_v + w²/σ²) of its offset, with I_v its matches' information on ln f (≈ Σ r² over
+  // matches at radius r, less what pan and tilt absorb): negligible for hundreds of matches, most of
+  // the offset for a few matches along one edge. Needs rounds ≥ 2.
+  bool focal_prior = true;
+  double focal_agreement = 3.0;
+  double min_reading_noise = 0.002;    // relative
+  double min_focal_prior_sigma = 5e-4; // relative (0.05 %)
+  int min_focal_prior_views = 5;       // fewer views at the sweep's zoom: no prior
 
   void Check() const;
 };
@@ -62,23 +80,29 @@ struct BundleReport {
   int num_matches = 0; // matches given
   int num_inliers = 0; // matches kept in the last round
   double initial_rms_px = 0.0;
-  double final_rms_px = 0.0;    // over the inliers of the last round
-  double final_median_px = 0.0; // over the inliers of the last round
-  double pan_offset_deg = 0.0;  // turn applied to follow the readings (0 when none)
+  double final_rms_px = 0.0;          // over the inliers of the last round
+  double final_median_px = 0.0;       // over the inliers of the last round
+  double pan_offset_deg = 0.0;        // turn applied to follow the readings (0 when none)
+  int num_focal_priors = 0;           // views that got the focal prior (0: none applied)
+  double focal_prior_px = 0.0;        // exp μ
+  double focal_prior_sigma = 0.0;     // σ of ln f
+  double focal_prior_weight_px = 0.0; // w from all matches (each view's own w_v is used)
   std::vector<PtzPose> poses;
   LensDistortion distortion;
   double roll_rad = 0.0;
-  std::vector<bool> inlier; // per match, after the last round
-  std::string message;      // Ceres' termination message of the last round
+  std::vector<bool> inlier;          // per match, after the last round
+  std::vector<bool> has_focal_prior; // per view
+  std::string message;               // Ceres' termination message of the last round
 };
 
 // Refines `initial_poses` (one per view) from the matches. Views that appear in no match keep their
 // initial pose. initial_distortion / initial_roll_rad start the shared parameters.
-// pan_readings_deg: empty or one entry per view (see BundleOptions).
+// pan_readings_deg, focal_readings_px: empty or one entry per view (see BundleOptions).
 BundleReport BundleAdjust(const std::vector<PtzPose>& initial_poses, const CameraIntrinsics& intrinsics,
                           const std::vector<RayMatch>& matches, const BundleOptions& options,
                           const std::vector<std::optional<double>>& pan_readings_deg = {},
-                          double initial_roll_rad = 0.0);
+                          double initial_roll_rad = 0.0,
+                          const std::vector<std::optional<double>>& focal_readings_px = {});
 
 // Ray in the mount frame of a pixel and its Jacobians, the building block of the cost below.
 // view = (pan_rad, tilt_rad, log_focal), dist = (k1, k2), roll = (roll_rad). Returns false where
@@ -99,6 +123,17 @@ public:
 private:
   Eigen::Vector2d pixel_a_, pixel_b_;
   CameraIntrinsics intrinsics_;
+};
+
+// residual (1) = weight · (ln f − ln_mean) / sigma; parameter block view (3): the focal prior.
+class FocalPriorCost : public ceres::SizedCostFunction<1, 3> {
+public:
+  FocalPriorCost(double ln_mean, double sigma, double weight) : ln_mean_(ln_mean), scale_(weight / sigma) {}
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+private:
+  double ln_mean_, scale_;
 };
 
 } // namespace ptzmr
