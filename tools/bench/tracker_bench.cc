@@ -110,9 +110,7 @@ PtzPose FitSmallAngle(const std::vector<Eigen::Vector2d>& px, const std::vector<
   return {p[0], p[1], p[2]};
 }
 
-} // namespace
-
-int main(int argc, char** argv) {
+int Run(int argc, char** argv) {
   CLI::App app{"ptzmr tracker benchmark"};
   int width = 1280, height = 720, frames = 100;
   std::string panorama_path;
@@ -508,4 +506,16 @@ int main(int argc, char** argv) {
         static_cast<double>(tracker_start) / 1e6, static_cast<double>(t.MemoryBytes()) / 1e6);
   }
   return 0;
+}
+
+} // namespace
+
+// Bad options (a value Check() refuses) and unreadable input end in one line, not an abort.
+int main(int argc, char** argv) {
+  try {
+    return Run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ptzmr_tracker_bench: error: %s\n", e.what());
+    return 1;
+  }
 }
