@@ -1,5 +1,6 @@
 #include "ptzmr/map/match_refine.h"
 
+#include "bilinear3.h"
 #include "ptzmr/util/error.h"
 
 #include <Eigen/Dense>
@@ -9,23 +10,7 @@
 namespace ptzmr {
 namespace {
 
-// Bilinear sample of the three channels (value, d/dx, d/dy) of a RefinementImage at (x, y) (pixel
-// centres at integers); false outside.
-bool Bilinear3(const cv::Mat& image, double x, double y, Eigen::Vector3d* value) {
-  const double fx = std::floor(x), fy = std::floor(y);
-  const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-  if (x0 < 0 || y0 < 0 || x0 + 1 >= image.cols || y0 + 1 >= image.rows)
-    return false;
-  const double ax = x - fx, ay = y - fy;
-  const float* r0 = image.ptr<float>(y0) + 3 * x0;
-  const float* r1 = image.ptr<float>(y0 + 1) + 3 * x0;
-  for (int c = 0; c < 3; ++c) {
-    const double top = double(r0[c]) + ax * double(r0[c + 3] - r0[c]);
-    const double bottom = double(r1[c]) + ax * double(r1[c + 3] - r1[c]);
-    (*value)[c] = top + ay * (bottom - top);
-  }
-  return true;
-}
+using map_detail::Bilinear3;
 
 // Pixel of view b of the point of view a at pixel_a (and the 2×2 Jacobian of that map).
 struct Homography {

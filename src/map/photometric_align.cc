@@ -1,5 +1,6 @@
 #include "ptzmr/map/photometric_align.h"
 
+#include "bilinear3.h"
 #include "ptzmr/geometry/rotation.h"
 #include "ptzmr/util/error.h"
 
@@ -159,21 +160,7 @@ double GradientNoiseVariance(const cv::Mat& grey, double blur_sigma_px, double* 
   return sigma * sigma * cv::norm(gradient, cv::NORM_L2SQR);
 }
 
-bool Bilinear3(const cv::Mat& image, double x, double y, Eigen::Vector3d* value) {
-  const double fx = std::floor(x), fy = std::floor(y);
-  const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-  if (x0 < 0 || y0 < 0 || x0 + 1 >= image.cols || y0 + 1 >= image.rows)
-    return false;
-  const double ax = x - fx, ay = y - fy;
-  const float* r0 = image.ptr<float>(y0) + 3 * x0;
-  const float* r1 = image.ptr<float>(y0 + 1) + 3 * x0;
-  for (int c = 0; c < 3; ++c) {
-    const double top = double(r0[c]) + ax * double(r0[c + 3] - r0[c]);
-    const double bottom = double(r1[c]) + ax * double(r1[c + 3] - r1[c]);
-    (*value)[c] = top + ay * (bottom - top);
-  }
-  return true;
-}
+using map_detail::Bilinear3;
 
 PtzPose Scaled(const PtzPose& pose, double scale) {
   return {pose.pan_rad, pose.tilt_rad, pose.focal_px * scale};

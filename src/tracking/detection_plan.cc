@@ -142,15 +142,7 @@ void KeepSpread(const std::vector<char>& mask, int max_count, cv::Size size, Cor
     }
   }
   std::sort(order.begin(), order.end()); // the input's order (deterministic, cache friendly)
-  Correspondences kept;
-  for (int i : order) {
-    const std::size_t k = static_cast<std::size_t>(i);
-    kept.pixels.push_back(c->pixels[k]);
-    kept.rays.push_back(c->rays[k]);
-    kept.ids.push_back(c->ids[k]);
-    kept.strength.push_back(strength(i));
-  }
-  *c = std::move(kept);
+  *c = c->Subset(order);
 }
 
 } // namespace ptzmr::tracking_internal

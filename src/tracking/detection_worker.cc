@@ -94,15 +94,7 @@ void KeepInliers(const std::vector<char>& mask, bool by_strength, int max_count,
   }
   if (static_cast<int>(order.size()) > max_count)
     order.resize(static_cast<std::size_t>(max_count));
-  Correspondences kept;
-  for (int i : order) {
-    const std::size_t k = static_cast<std::size_t>(i);
-    kept.pixels.push_back(c->pixels[k]);
-    kept.rays.push_back(c->rays[k]);
-    kept.ids.push_back(c->ids[k]);
-    kept.strength.push_back(k < c->strength.size() ? c->strength[k] : 0.0f);
-  }
-  *c = std::move(kept);
+  *c = c->Subset(order);
 }
 
 DetectionWorker::DetectionWorker(const KeyRayMap& map, const TrackerOptions& options)

@@ -30,6 +30,18 @@ struct Correspondences {
     strength.clear();
   }
   std::size_t size() const { return pixels.size(); }
+  // The entries at `order` (indices into this), in that order; a missing strength counts as 0.
+  Correspondences Subset(const std::vector<int>& order) const {
+    Correspondences kept;
+    for (int i : order) {
+      const std::size_t k = static_cast<std::size_t>(i);
+      kept.pixels.push_back(pixels[k]);
+      kept.rays.push_back(rays[k]);
+      kept.ids.push_back(ids[k]);
+      kept.strength.push_back(k < strength.size() ? strength[k] : 0.0f);
+    }
+    return kept;
+  }
 };
 
 // SIFT features of a frame matched to the key-rays visible from pose (gated around their projections).
