@@ -336,6 +336,13 @@ TEST(Tracker, NothingFollowedAcrossAGapInTime) {
 const PtzPose kStill = PtzPose::FromDegrees(-0.3, -5.6, 638.0);
 const PtzPose kOnePeriodAway = PtzPose::FromDegrees(-6.0, -7.0, 600.0);
 
+// Five frames of the still view at 0 … 4 / kFps, each tracked.
+void TrackStill(Tracker* tracker, const Scene& s) {
+  const cv::Mat still = RenderView(s.panorama, kStill, s.camera);
+  for (int i = 0; i < 5; ++i)
+    ASSERT_EQ(tracker->Track(still, i / kFps).status, PoseStatus::kTracked) << i;
+}
+
 void ExpectPosedAt(const TrackerFrameResult& r, const PtzPose& truth) {
   ASSERT_EQ(r.status, PoseStatus::kTracked) << r.note;
   EXPECT_LT(std::abs(WrapDeg(r.pose.pan_deg() - truth.pan_deg())), 0.05) << r.pose.pan_deg();
@@ -348,9 +355,7 @@ void ExpectPosedAt(const TrackerFrameResult& r, const PtzPose& truth) {
 TEST(Tracker, ResetForgetsThePose) {
   const Scene& s = GetScene();
   Tracker tracker(s.map, s.camera, TrackerOptions{});
-  const cv::Mat still = RenderView(s.panorama, kStill, s.camera);
-  for (int i = 0; i < 5; ++i)
-    ASSERT_EQ(tracker.Track(still, i / kFps).status, PoseStatus::kTracked) << i;
+  ASSERT_NO_FATAL_FAILURE(TrackStill(&tracker, s));
   tracker.Reset();
   EXPECT_EQ(tracker.Skip(5 / kFps).status, PoseStatus::kLost); // no pose to predict from
   const TrackerFrameResult r = tracker.Track(RenderView(s.panorama, kOnePeriodAway, s.camera), 5 / kFps);
@@ -363,9 +368,7 @@ TEST(Tracker, ResetForgetsThePose) {
 TEST(Tracker, FirstFrameAfterAGapInTimeIsPosedRight) {
   const Scene& s = GetScene();
   Tracker tracker(s.map, s.camera, TrackerOptions{});
-  const cv::Mat still = RenderView(s.panorama, kStill, s.camera);
-  for (int i = 0; i < 5; ++i)
-    ASSERT_EQ(tracker.Track(still, i / kFps).status, PoseStatus::kTracked) << i;
+  ASSERT_NO_FATAL_FAILURE(TrackStill(&tracker, s));
   const TrackerFrameResult r =
       tracker.Track(RenderView(s.panorama, kOnePeriodAway, s.camera), 4 / kFps + 0.8);
   ExpectPosedAt(r, kOnePeriodAway);
