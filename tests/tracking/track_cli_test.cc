@@ -330,6 +330,11 @@ TEST_F(TrackRtsp, ReconnectsAfterTheStreamIsKilledAndTracksAgain) {
   // of the run.
   const StreamErrors e = CompareWithMove(after, scene_.move);
   EXPECT_GE(e.tracked, 8) << log;
+  // Under any load: every frame after the cut that was not dropped is tracked, but the first few
+  // (relocalisation). `dropped` counts the whole run, so this bound is never too strict.
+  const int dropped = Reported(log, "dropped");
+  ASSERT_GE(dropped, 0) << log;
+  EXPECT_GE(e.tracked, static_cast<int>(after.size()) - dropped - 5) << log;
   const auto last_tracked = std::find_if(
       after.rbegin(), after.rend(), [](const FramePoseRow& r) { return r.status == PoseStatus::kTracked; });
   ASSERT_NE(last_tracked, after.rend());
