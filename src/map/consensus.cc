@@ -1,5 +1,6 @@
 #include "ptzmr/map/consensus.h"
 
+#include "channel_difference.h"
 #include "consensus_foreground.h"
 #include "ptzmr/geometry/rotation.h"
 #include "ptzmr/util/error.h"
@@ -80,7 +81,7 @@ using consensus_internal::kUnusableCost;
 using Sample = std::array<float, 3>;
 
 float Difference(const Sample& a, const Sample& b) {
-  return std::max({std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])});
+  return consensus_internal::MaxChannelDifference(a, b);
 }
 
 // The samples of one pixel: own frames first (n_own of them), then the valid warped ones.
@@ -266,8 +267,9 @@ cv::Mat ConsensusBackground(const std::vector<cv::Mat>& frames, const std::vecto
   // clean frame) is dropped, the mode being taken again without them, and the masks are grown again
   // from the seeds kept. An own frame costs foreground_cost more where its mask has it.
   consensus_internal::ForegroundGrowth growth;
-  growth.step = 0.5f * threshold; // within one occluder, noise and JPEG; its edge is a larger step
-  growth.gap_px = 8;              // a wheel's edge beyond its middle, which matches a dark shadow
+  // Within one occluder, noise and JPEG; its edge is a larger step. Integer levels (8-bit frames).
+  growth.step = static_cast<int>(0.5f * threshold);
+  growth.gap_px = 8; // a wheel's edge beyond its middle, which matches a dark shadow
   consensus_internal::ForegroundGrowth first_growth = growth;
   first_growth.reach_px = 16; // about a wheel's radius at the data sets' scale
   std::vector<cv::Mat> foreground(n_own);

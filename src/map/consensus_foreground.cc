@@ -1,5 +1,7 @@
 #include "consensus_foreground.h"
 
+#include "channel_difference.h"
+
 #include <algorithm>
 #include <cstdlib>
 #include <opencv2/imgproc.hpp>
@@ -9,7 +11,7 @@ namespace ptzmr::consensus_internal {
 namespace {
 
 int Step(const cv::Vec3b& a, const cv::Vec3b& b) {
-  return std::max({std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])});
+  return MaxChannelDifference(a, b);
 }
 
 // Flood fill from the points on *stack to the 4-neighbours whose colour step is ≤ step and that
@@ -51,7 +53,7 @@ void GrowThrough(const cv::Mat& grow, const cv::Mat& frame, int step, cv::Mat* m
 
 // Joins the parts of `alone` (outside *mask) that come near *mask; false if none does.
 bool JoinParts(const cv::Mat& alone, const cv::Mat& frame, const ForegroundGrowth& growth, cv::Mat* mask) {
-  const int step = static_cast<int>(growth.step);
+  const int step = growth.step;
   cv::Mat near;
   cv::dilate(*mask, near, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
   cv::Mat part_of(mask->size(), CV_32S, cv::Scalar(-1));
@@ -100,7 +102,7 @@ bool JoinParts(const cv::Mat& alone, const cv::Mat& frame, const ForegroundGrowt
 cv::Mat GrowForeground(const cv::Mat& seeds, const cv::Mat& grow, const cv::Mat& alone, const cv::Mat& frame,
                        const ForegroundGrowth& growth) {
   cv::Mat mask = seeds.clone();
-  GrowThrough(grow, frame, static_cast<int>(growth.step), &mask);
+  GrowThrough(grow, frame, growth.step, &mask);
   for (int round = 0; round < growth.join_rounds; ++round) {
     if (!JoinParts(alone, frame, growth, &mask))
       break;

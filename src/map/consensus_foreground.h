@@ -6,7 +6,7 @@
 namespace ptzmr::consensus_internal {
 
 struct ForegroundGrowth {
-  float step = 12.5f;   // largest channel step (8-bit levels) between 4-neighbours of one region
+  int step = 12;        // largest channel step (8-bit levels) between 4-neighbours of one region
   int min_part_px = 30; // smallest part of another colour that joins (smaller ones are texture)
   int join_rounds = 2;  // rounds of parts joining (a person's head joins through the shirt)
   int gap_px = 0;       // a part continues across up to gap_px pixels of its colour outside `alone`

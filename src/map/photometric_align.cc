@@ -2,6 +2,7 @@
 
 #include "bilinear3.h"
 #include "ptzmr/geometry/rotation.h"
+#include "ptzmr/map/focal_statistics.h"
 #include "ptzmr/util/error.h"
 
 #include <Eigen/Dense>
@@ -127,12 +128,6 @@ std::vector<Level> BuildPyramid(const cv::Mat& image, const CameraIntrinsics& in
   return levels;
 }
 
-double Median(std::vector<double>& v) {
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
-
 // Variance of one gradient component that the target's sensor noise alone gives after the
 // finest level's blur and the central differences: σ_n² · ‖k‖², with σ_n from the robust form of
 // Immerkær's estimator (1996: the mask [1 −2 1; −2 4 −2; 1 −2 1] cancels smooth image content; its
@@ -148,7 +143,7 @@ double GradientNoiseVariance(const cv::Mat& grey, double blur_sigma_px, double* 
   for (int y = 1; y + 1 < response.rows; ++y)
     for (int x = 1; x + 1 < response.cols; ++x)
       magnitudes.push_back(std::abs(double(response.at<float>(y, x))));
-  const double sigma = magnitudes.empty() ? 0.0 : 1.4826 * Median(magnitudes) / 6.0;
+  const double sigma = magnitudes.empty() ? 0.0 : 1.4826 * MedianOf(std::move(magnitudes)) / 6.0;
   *noise_level = sigma;
   const int half = static_cast<int>(std::ceil(4.0 * blur_sigma_px)) + 2;
   cv::Mat impulse = cv::Mat::zeros(2 * half + 1, 2 * half + 1, CV_32F), blurred;
@@ -244,7 +239,7 @@ public:
     abs_residuals.reserve(samples.size());
     for (const Sample& s : samples)
       abs_residuals.push_back(std::abs(s.residual));
-    const double mad = abs_residuals.empty() ? 0.0 : 1.4826 * Median(abs_residuals);
+    const double mad = abs_residuals.empty() ? 0.0 : 1.4826 * MedianOf(std::move(abs_residuals));
     return std::max(mad, options_.min_noise_level);
   }
 

@@ -1,5 +1,6 @@
 #include "seam_labels.h"
 
+#include "channel_difference.h"
 #include "ptzmr/util/error.h"
 
 #include <algorithm>
@@ -11,7 +12,7 @@ namespace ptzmr::consensus_internal {
 namespace {
 
 float ColourDistance(const cv::Vec3f& a, const cv::Vec3f& b) {
-  return std::max({std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])});
+  return MaxChannelDifference(a, b);
 }
 
 class Seams {

@@ -2,6 +2,7 @@
 
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/geometry/rotation.h"
+#include "ptzmr/map/focal_statistics.h"
 #include "ptzmr/util/error.h"
 #include "ptzmr/util/parallel.h"
 #include "ptzmr/util/progress.h"
@@ -19,12 +20,6 @@ namespace {
 
 double Seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
-
-double Median(std::vector<double> values) {
-  const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), mid, values.end());
-  return *mid;
 }
 
 struct UnionFind {
@@ -316,7 +311,8 @@ ViewPosesReport EstimateViewPoses(const std::vector<ViewFeatures>& views, const 
   std::vector<std::optional<double>> pan_readings(m), focal_readings(m);
   for (std::size_t i = 0; i < m; ++i) {
     const ViewFeatures& view = views[static_cast<std::size_t>(posed[i])];
-    initial[i].focal_px = view.focal_px && *view.focal_px > 0.0 ? *view.focal_px : Median(focal_estimates[i]);
+    initial[i].focal_px =
+        view.focal_px && *view.focal_px > 0.0 ? *view.focal_px : MedianOf(focal_estimates[i]);
     pan_readings[i] = view.pan_deg;
     if (view.focal_px && *view.focal_px > 0.0)
       focal_readings[i] = view.focal_px; // the bundle's focal prior: which views are at the sweep's zoom

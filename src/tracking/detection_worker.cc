@@ -81,22 +81,6 @@ void MatchGlobal(const KeyRayMap& map, const VocabularyIndex& index, const Featu
   }
 }
 
-void KeepInliers(const std::vector<char>& mask, bool by_strength, int max_count, Correspondences* c) {
-  std::vector<int> order;
-  for (std::size_t i = 0; i < c->size() && i < mask.size(); ++i) {
-    if (mask[i])
-      order.push_back(static_cast<int>(i));
-  }
-  if (by_strength && c->strength.size() == c->size()) {
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-      return c->strength[static_cast<std::size_t>(a)] > c->strength[static_cast<std::size_t>(b)];
-    });
-  }
-  if (static_cast<int>(order.size()) > max_count)
-    order.resize(static_cast<std::size_t>(max_count));
-  *c = c->Subset(order);
-}
-
 DetectionWorker::DetectionWorker(const KeyRayMap& map, const TrackerOptions& options)
     : map_(map), options_(options), detector_(options.sift), thread_([this] { Run(); }) {}
 

@@ -59,9 +59,6 @@ std::unique_ptr<VocabularyIndex> BuildRelocalizationIndex(const KeyRayMap& map,
 void MatchGlobal(const KeyRayMap& map, const VocabularyIndex& index, const FeatureSet& features,
                  Correspondences* out);
 
-// Keeps the correspondences of mask (non-zero), strongest first, at most max_count.
-void KeepInliers(const std::vector<char>& mask, bool by_strength, int max_count, Correspondences* c);
-
 // What a job detects (detection_plan.h).
 enum class DetectionKind { kFull, kStrips };
 

@@ -191,9 +191,9 @@ void CheckNoOccluderLeft(const std::string& panorama, const std::filesystem::pat
 }
 
 // The targets (aligned): median ≤ 0.005° pan and tilt, max ≤ 0.02°, focal median ≤ 0.03 %,
-// every view kept. Measured with the match refinement (match_refine.h) over seeds 1–8 of this set-up:
-// see the README's map status.
-void CheckEndToEnd(const std::string& panorama, std::uint32_t seed, bool occluder_check) {
+// every view kept, and no occluder left in the panorama (CheckNoOccluderLeft). Measured with the match
+// refinement (match_refine.h) over seeds 1–8 of this set-up: see the README's map status.
+void CheckEndToEnd(const std::string& panorama, std::uint32_t seed) {
   testing::TempDir tmp;
   ASSERT_NO_FATAL_FAILURE(Synthesize(panorama, tmp / "data", seed));
   const auto views = tmp / "data" / "background";
@@ -226,8 +226,7 @@ void CheckEndToEnd(const std::string& panorama, std::uint32_t seed, bool occlude
   EXPECT_EQ(map.panorama.cols, 2 * map.panorama.rows);
   const cv::Mat png = cv::imread((tmp / "pano.png").string(), cv::IMREAD_UNCHANGED);
   EXPECT_EQ(png.channels(), 4);
-  if (occluder_check)
-    CheckNoOccluderLeft(panorama, views, tmp / "pano.png", poses, truth);
+  CheckNoOccluderLeft(panorama, views, tmp / "pano.png", poses, truth);
 }
 
 // Pannellum's cars are large against the low views, and two of them often overlap in two of a view's
@@ -236,7 +235,7 @@ void CheckEndToEnd(const std::string& panorama, std::uint32_t seed, bool occlude
 // consensus (consensus.h) take the clean frame there (12 blobs of 20–700 px with the per-pixel mode
 // and region scores before them; the 10-view set of it, seed 3, stays at 0).
 TEST(MapBuilder, NoOccluderLeftInThePannellumPanorama) {
-  CheckEndToEnd("pannellum-examplepano.jpg", 5, true);
+  CheckEndToEnd("pannellum-examplepano.jpg", 5);
 }
 
 // The consensus backgrounds (consensus.h) remove what the per-view median keeps where two of a
@@ -244,7 +243,7 @@ TEST(MapBuilder, NoOccluderLeftInThePannellumPanorama) {
 // alone, 4 with the plain consensus of neighbouring backgrounds, 0 now), and seams avoid what stays
 // doubtful. The pose targets are checked on the same run.
 TEST(MapBuilder, NoOccluderLeftInThePanorama) {
-  CheckEndToEnd("aframe-puydesancy.jpg", 6, true);
+  CheckEndToEnd("aframe-puydesancy.jpg", 6);
 }
 
 // Hand-made data sets for bad input: views rendered from the real panorama.
