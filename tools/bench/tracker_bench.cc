@@ -431,7 +431,17 @@ int Run(int argc, char** argv) {
   const double n_images = static_cast<double>(images.size());
   const double a_ms = rows[1].ms / n_images;
   const double a_cpu = rows[1].cpu_ms / n_images;
-  for (const Row& r : rows) {
+  // Ratios to (a) only when (a) ran: with --baselines 0 its row is a placeholder.
+  const auto vs_a = [&](double ratio) {
+    char text[32] = "n/a";
+    if (baselines)
+      std::snprintf(text, sizeof(text), "%.1fx", ratio);
+    return std::string(text);
+  };
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const Row& r = rows[k];
+    if (!baselines && k == 1)
+      continue; // the placeholder of (a)
     std::vector<double> dpan, dtilt, dfocal;
     int ok = 0;
     for (std::size_t i = 0; i < r.poses.size(); ++i) {
@@ -447,13 +457,14 @@ int Run(int argc, char** argv) {
       d = std::abs(d - offset);
     const double ms = r.ms / n_images;
     const double total = (r.cpu_ms + r.detect_ms) / n_images; // both threads: the one-core cost
-    std::printf("%-36s %9.2f %9.1f %7.1fx %9.2f %8.2f %8.2f %8.2f %9.2f %9.1fx %9.2f %9.1f %7.1fx %11.5f "
+    std::printf("%-36s %9.2f %9.1f %8s %9.2f %8.2f %8.2f %8.2f %9.2f %10s %9.2f %9.1f %8s %11.5f "
                 "%11.5f %11.5f "
                 "%11.5f %10.4f %7.1f%% %8d\n",
-                r.name.c_str(), ms, 1e3 / ms, a_ms / ms, r.cpu_ms / n_images, r.median_cpu_ms, r.p95_cpu_ms,
-                r.max_cpu_ms, r.detect_ms / n_images, a_cpu / (std::max(r.cpu_ms, r.detect_ms) / n_images),
-                total, 1e3 / total, a_cpu / total, Quantile(dpan, 0.5), Quantile(dpan, 0.95),
-                Quantile(dtilt, 0.5), Quantile(dtilt, 0.95), Quantile(dfocal, 0.5),
+                r.name.c_str(), ms, 1e3 / ms, vs_a(a_ms / ms).c_str(), r.cpu_ms / n_images, r.median_cpu_ms,
+                r.p95_cpu_ms, r.max_cpu_ms, r.detect_ms / n_images,
+                vs_a(a_cpu / (std::max(r.cpu_ms, r.detect_ms) / n_images)).c_str(), total, 1e3 / total,
+                vs_a(a_cpu / total).c_str(), Quantile(dpan, 0.5), Quantile(dpan, 0.95), Quantile(dtilt, 0.5),
+                Quantile(dtilt, 0.95), Quantile(dfocal, 0.5),
                 100.0 * ok / static_cast<double>(r.poses.size()), r.sift_frames);
   }
   for (const Row& r : rows) {
@@ -465,10 +476,10 @@ int Run(int argc, char** argv) {
                 "against the whole map: %.1f ms); detection thread %.2f ms/frame (jobs: %d full frame, %d "
                 "strips): at the tracker thread's %.0f frames/s it needs %.0f %% of a "
                 "second core; both threads %.2f ms/frame after the first frame (one core: %.0f frames/s, "
-                "%.1fx (a))\n",
+                "%s (a))\n",
                 r.name.c_str(), tracker, r.first_cpu_ms, det, r.detections.full, r.detections.strips,
                 1e3 / std::max(tracker, 1e-3), 100.0 * det / std::max(tracker, 1e-3), total_later,
-                1e3 / total_later, a_cpu / total_later);
+                1e3 / total_later, vs_a(a_cpu / total_later).c_str());
   }
   std::printf(
       "ms/frame: wall time of the run per frame (decode excluded; ptzmr waits for a detection due "
