@@ -70,9 +70,9 @@ FocalPriorSet ComputeFocalPrior(const std::vector<std::array<double, 3>>& params
     ln_readings.push_back(std::log(*focal_readings_px[v]));
     reading_errors.push_back(ln_readings.back() - params[v][2]);
   }
-  if (reading_errors.size() < 3 || residuals_px.empty())
+  const double reading_noise = FocalReadingNoise(reading_errors, options.min_reading_noise);
+  if (!(reading_noise > 0.0) || residuals_px.empty())
     return prior;
-  const double reading_noise = std::max(RobustSpread(reading_errors), options.min_reading_noise);
   const double median_ln_reading = MedianOf(ln_readings);
   std::vector<double> ln_focals;
   for (std::size_t v = 0; v < params.size(); ++v) {
@@ -88,7 +88,7 @@ FocalPriorSet ComputeFocalPrior(const std::vector<std::array<double, 3>>& params
     return prior;
   prior.count = static_cast<int>(ln_focals.size());
   prior.ln_mean = MedianOf(ln_focals);
-  prior.sigma = std::max(RobustSpread(ln_focals), options.min_focal_prior_sigma);
+  prior.sigma = FocalPriorSigma(ln_focals, options.min_focal_prior_sigma);
   // Each view's weight: the noise of its own matches (they alone fix its focal), from all matches
   // where it has too few for a median.
   prior.weight_px_all = NoiseFromResidualNorms(residuals_px);

@@ -22,6 +22,14 @@ double RobustSpread(const std::vector<double>& values) {
   return 1.4826 * MedianOf(deviations);
 }
 
+double FocalReadingNoise(const std::vector<double>& ln_reading_errors, double floor) {
+  return ln_reading_errors.size() >= 3 ? std::max(RobustSpread(ln_reading_errors), floor) : 0.0;
+}
+
+double FocalPriorSigma(const std::vector<double>& ln_focals, double floor) {
+  return std::max(RobustSpread(ln_focals), floor);
+}
+
 bool FocalReadingAgrees(double ln_reading, double median_ln_reading, std::size_t num_readings,
                         double reading_noise, double agreement) {
   if (num_readings == 0 || !(reading_noise > 0.0))

@@ -54,7 +54,7 @@ FocalPrior PriorFromReferences(const std::vector<ViewFeatures>& views, const std
     return prior;
   prior.active = true;
   prior.focal_px = std::exp(MedianOf(ln_focals));
-  prior.sigma = std::max(RobustSpread(ln_focals), options.min_focal_prior_sigma);
+  prior.sigma = FocalPriorSigma(ln_focals, options.min_focal_prior_sigma);
   return prior;
 }
 
@@ -84,9 +84,7 @@ PhotometricPosingReport PoseLeftOutViews(const std::vector<ViewFeatures>& views,
     if (feature_posed[v] && views[v].focal_px && *views[v].focal_px > 0.0)
       reading_errors.push_back(std::log(*views[v].focal_px / poses->poses[v].focal_px));
   }
-  const double reading_noise = reading_errors.size() >= 3
-                                   ? std::max(RobustSpread(reading_errors), options.min_reading_noise)
-                                   : 0.0; // too few to tell: no focal prior
+  const double reading_noise = FocalReadingNoise(reading_errors, options.min_reading_noise);
 
   std::map<int, std::string> failure;                         // last reason per attempted view
   std::map<int, std::set<std::vector<int>>> references_tried; // reference sets of the attempts

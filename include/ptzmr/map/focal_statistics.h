@@ -15,6 +15,14 @@ double MedianOf(std::vector<double> values);
 // (0 for an empty set).
 double RobustSpread(const std::vector<double>& values);
 
+// The noise of the focal readings from ln(reading / estimate) of the posed views: their robust spread
+// (a common scale error of the readings cancels), at least `floor`; 0 for fewer than three (too few
+// to tell: no focal prior).
+double FocalReadingNoise(const std::vector<double>& ln_reading_errors, double floor);
+
+// The prior's σ on ln f from the sweep's ln focal lengths: their robust spread, at least `floor`.
+double FocalPriorSigma(const std::vector<double>& ln_focals, double floor);
+
 // Whether a view's ln focal reading agrees with the median of `num_readings` readings of the sweep,
 // i.e. the view was taken at the sweep's zoom: |ln_reading − median| ≤ agreement · σ_d, where the
 // difference of one reading and the median of n has σ_d = noise · √(1 + π/(2n)) (the median of n
