@@ -201,6 +201,8 @@ struct Tracker::Impl {
   // the entering strips when a side's margin has grown, a re-anchoring after a zoom.
   void MaybeSubmitDetection(const cv::Mat& gray, const PtzPose& pose) {
     using tracking_internal::DetectionKind;
+    if (!worker)
+      return; // detections are SIFT frames on this thread: none of this state is read
     const tracking_internal::Margins now = tracking_internal::PointMargins(current.pixels, frame_size);
     coverage = tracking_internal::Min(coverage, now);
     // At rest: the image moved less than kRestPx since the last tracked frame.
@@ -210,7 +212,7 @@ struct Tracker::Impl {
                          std::abs(std::log(pose.focal_px / last->pose.focal_px)) * intrinsics.width < kRestPx;
     rest_frames = at_rest ? rest_frames + 1 : 0;
     moved_since_full = moved_since_full || !at_rest;
-    if (!worker || worker->pending())
+    if (worker->pending())
       return;
     const bool weak = static_cast<int>(current.size()) < options.min_klt_points;
     const bool safety = frame_number - last_full_detection >= options.sift_every_frames;
@@ -220,14 +222,16 @@ struct Tracker::Impl {
     const bool settled = moved_since_full && rest_frames >= 3;
     std::vector<cv::Rect> strips = tracking_internal::EnteringStrips(
         now, coverage, frame_size, options.strip_trigger, static_cast<int>(options.gated.gate_radius_px));
-    if (!weak && !safety && !settled && strips.empty() && !Zoomed(pose))
+    const bool zoomed = Zoomed(pose);
+    if (!weak && !safety && !settled && !zoomed && strips.empty())
       return;
     double strip_area = 0.0;
     for (const cv::Rect& r : strips)
       strip_area += r.area();
     tracking_internal::DetectionJob job;
-    const bool full = weak || safety || settled || Zoomed(pose) || strips.empty() ||
-                      strip_area > options.max_strip_area * frame_size.area();
+    // (No strips here means one of the others holds.)
+    const bool full =
+        weak || safety || settled || zoomed || strip_area > options.max_strip_area * frame_size.area();
     job.kind = full ? DetectionKind::kFull : DetectionKind::kStrips;
     if (job.kind == DetectionKind::kStrips) {
       job.strips = std::move(strips);
