@@ -74,7 +74,8 @@ TEST(Consensus, TakesTheCleanFrameWhereEveryOtherFrameHasADifferentObject) {
 // Two cars in two of three frames, no neighbour: their black wheels overlap, so there the two
 // occluders agree and outvote the clean frame (the per-view median keeps black), and around them
 // the wheels lie on the other car's body, where no two frames agree. Each wheel is one region with the
-// parts of it that are outvoted (foreground masks), so the clean frame wins everywhere.
+// parts of it that are outvoted (foreground masks), so the clean frame wins everywhere, and where
+// the wheels overlap it is doubtful (no other sample agrees with it).
 TEST(Consensus, TakesTheCleanFrameWhereTwoOccludersAgreeByChance) {
   const CameraIntrinsics intrinsics = CameraIntrinsics::Centered(160, 120);
   const cv::Mat clean = RenderView(Scene(), PtzPose::FromDegrees(0.0, -10.0, 150.0), intrinsics);
@@ -98,7 +99,15 @@ TEST(Consensus, TakesTheCleanFrameWhereTwoOccludersAgreeByChance) {
   cv::Mat doubtful;
   const cv::Mat consensus = ConsensusBackground(frames, {}, {}, {}, &doubtful);
   EXPECT_EQ(cv::norm(consensus, clean, cv::NORM_INF), 0.0);
-  EXPECT_EQ(cv::countNonZero(doubtful(cv::Rect(0, 0, 25, 25))), 0);
+  // Where the wheels overlap the clean frame was taken against two agreeing samples: no other sample
+  // agrees with it, so it is doubtful (a vote that trusted the two wheels would call it confident).
+  EXPECT_EQ(cv::countNonZero(doubtful & overlap), cv::countNonZero(overlap));
+  // Doubt stays on the cars: away from their bodies and wheels every frame agrees.
+  cv::Mat cars = cv::Mat::zeros(clean.size(), CV_8U);
+  cars(cv::Rect(30, 40, 80, 25)).setTo(255);
+  cars |= wheels0 | wheels1;
+  cv::dilate(cars, cars, cv::Mat(), cv::Point(-1, -1), 2);
+  EXPECT_EQ(cv::countNonZero(doubtful & ~cars), 0);
 }
 
 TEST(Consensus, RefusesBadInput) {
