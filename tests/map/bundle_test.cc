@@ -60,9 +60,10 @@ struct SyntheticRig {
   int num_outliers = 0;
 };
 
-// one_zoom: every view at 600 px (a mapping sweep), else 560–665 px.
+// one_zoom: every view at 600 px (a mapping sweep), else 560–665 px; view `scaled_view` (if ≥ 0) has its
+// true focal times `focal_scale`.
 SyntheticRig MakeRig(double noise_px, double outlier_fraction, const LensDistortion& lens, double roll_rad,
-                     unsigned seed, bool one_zoom = false) {
+                     unsigned seed, bool one_zoom = false, int scaled_view = -1, double focal_scale = 1.0) {
   SyntheticRig rig;
   rig.intr.distortion = lens;
   std::mt19937 rng(seed);
@@ -74,6 +75,8 @@ SyntheticRig MakeRig(double noise_px, double outlier_fraction, const LensDistort
                                                one_zoom ? 600.0 : 560.0 + 15.0 * col + 30.0 * row));
     }
   }
+  if (scaled_view >= 0)
+    rig.truth[static_cast<std::size_t>(scaled_view)].focal_px *= focal_scale;
   const Eigen::Matrix3d cam_from_rolled = RotationZ(roll_rad);
   const int num_points = 8000;
   for (int p = 0; p < num_points; ++p) {
@@ -236,9 +239,10 @@ struct SweepWithWeakView {
   std::vector<std::optional<double>> focal_readings;
 };
 
-SweepWithWeakView MakeSweepWithWeakView(const PtzPose& weak_truth, int num_weak_matches, unsigned seed) {
+SweepWithWeakView MakeSweepWithWeakView(const PtzPose& weak_truth, int num_weak_matches, unsigned seed,
+                                        int scaled_view = -1, double focal_scale = 1.0) {
   SweepWithWeakView sweep;
-  sweep.rig = MakeRig(0.1, 0.0, {}, 0.0, seed, true);
+  sweep.rig = MakeRig(0.1, 0.0, {}, 0.0, seed, true, scaled_view, focal_scale);
   SyntheticRig& rig = sweep.rig;
   rig.truth.push_back(weak_truth);
   std::mt19937 rng(seed + 100);
@@ -328,15 +332,35 @@ TEST(BundleAdjust, FocalPriorPullsInAWeakView) {
   EXPECT_LT(std::sqrt(sum_sq_with), 0.8 * std::sqrt(sum_sq_without));
 }
 
-// Well-matched views (thousands of matches each) are not moved measurably by the prior: < 1e-4 %.
+// Well-matched views (thousands of matches each) stay where their matches put them, including one whose
+// true focal is 0.3 % off the prior's centre (6 σ of the prior's floor: a view at a slightly other zoom
+// step). The matches fix the views' focal ratios tightly; their common scale (tied to the angles
+// through the sweep's overlaps) less so, and the one pulling prior moves all views together by about
+// 1 % of its offset (measured 3e-5).
 TEST(BundleAdjust, FocalPriorLeavesWellMatchedViews) {
-  const SweepWithWeakView sweep = MakeSweepWithWeakView(PtzPose::FromDegrees(110.0, -5.0, 600.0), 0, 41);
+  const std::size_t off = 3; // a strong view in the first row, not view 0 (the pan gauge)
+  const SweepWithWeakView sweep =
+      MakeSweepWithWeakView(PtzPose::FromDegrees(110.0, -5.0, 600.0), 0, 41, static_cast<int>(off), 1.003);
   const BundleReport with = AdjustSweep(sweep, true), without = AdjustSweep(sweep, false);
   ASSERT_TRUE(with.success && without.success);
   EXPECT_GE(with.num_focal_priors, 10); // the view without matches is not adjusted
+  ASSERT_TRUE(with.has_focal_prior[off]);
+  // The prior's centre is the median of the views' focal lengths: at the other views' 600 px.
+  EXPECT_NEAR(with.focal_prior_px / 600.0, 1.0, 3e-4);
+  std::printf("view %zu: true %.3f px, with the prior %.4f px, without %.4f px (prior %.3f px, sigma %.2g)\n",
+              off, sweep.rig.truth[off].focal_px, with.poses[off].focal_px, without.poses[off].focal_px,
+              with.focal_prior_px, with.focal_prior_sigma);
+  const auto ratio_to_view0 = [](const BundleReport& r, std::size_t v) {
+    return r.poses[v].focal_px / r.poses[0].focal_px;
+  };
   for (std::size_t v = 0; v < 12; ++v) {
-    EXPECT_LT(std::abs(with.poses[v].focal_px / without.poses[v].focal_px - 1.0), 1e-6) << "view " << v;
-    EXPECT_LT(std::abs(with.poses[v].focal_px / 600.0 - 1.0), 3e-4) << "view " << v;
+    // The prior's shift: 1e-4 is a thirtieth of the offset (a prior that pulled the view a thirtieth
+    // of the way fails), above the common shift measured.
+    EXPECT_LT(std::abs(with.poses[v].focal_px / without.poses[v].focal_px - 1.0), 1e-4) << "view " << v;
+    // Of the focal ratios, which the matches fix: 1e-5, a 300th of the offset (measured ≤ 5e-6).
+    EXPECT_LT(std::abs(ratio_to_view0(with, v) / ratio_to_view0(without, v) - 1.0), 1e-5) << "view " << v;
+    // Against the truth: 3e-4, a tenth of the offset, above the matches' own error (0.1 px noise).
+    EXPECT_LT(std::abs(with.poses[v].focal_px / sweep.rig.truth[v].focal_px - 1.0), 3e-4) << "view " << v;
   }
 }
 
