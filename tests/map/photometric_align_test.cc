@@ -173,9 +173,8 @@ TEST(PhotometricAlign, FocalPriorFixesABottomBandView) {
         0.008);
     EXPECT_GT(std::abs(loose.pose.focal_px / kFocal - 1.0), 5e-4);
 
-    PtzPose start = reading;
-    start.focal_px = focal_prior.focal_px; // as PoseLeftOutViews starts
-    const PhotometricAlignResult with = AlignPhotometric(target, start, refs, kCamera, {}, focal_prior);
+    // From the reading's focal (3 % off the prior's), not the prior's: the prior, not the start, fixes f.
+    const PhotometricAlignResult with = AlignPhotometric(target, reading, refs, kCamera, {}, focal_prior);
     ASSERT_TRUE(with.success) << with.reason;
     EXPECT_TRUE(with.focal_prior_used);
     EXPECT_NEAR(WrapDeg(with.pose.pan_deg() - kPan), 0.0, 0.005);
@@ -228,6 +227,7 @@ TEST(PhotometricAlign, NoFocalPriorForAViewAtAnotherZoom) {
     const bool sky = report.posed_views[k] == "sky";
     EXPECT_EQ(report.notes[k].find("no focal prior") == std::string::npos, sky) << report.notes[k];
   }
+  EXPECT_NEAR(WrapDeg(poses.poses[3].pan_deg() - kSkyPan), 0.0, 0.01);
   EXPECT_NEAR(poses.poses[3].tilt_deg() - kSkyTilt, 0.0, 0.01);
   EXPECT_NEAR(WrapDeg(poses.poses[4].pan_deg() - kSkyPan), 0.0, 0.01);
   EXPECT_NEAR(poses.poses[4].tilt_deg() - kZoomedTilt, 0.0, 0.01);
