@@ -335,11 +335,21 @@ TEST(ComposePanorama, IsTheSameOnOneThreadAndOnSeveral) {
   EXPECT_EQ(cv::norm(a.panorama, b.panorama, cv::NORM_INF), 0.0);
   EXPECT_EQ(a.gains, b.gains);
   EXPECT_GT(cv::countNonZero(Alpha(a.panorama)), 100000);
-  // The sub-stage timings add up to at most the total.
+  // The sub-stage timings: each stage timed (a stage left out stays 0), and together they account
+  // for the whole run (the laps are contiguous, so only a lap lost, e.g. a batch's time overwritten
+  // instead of added over the two batches here, or work between laps left untimed, falls short;
+  // 10 ms for a preemption between the last lap and the total's clock reading).
   const PanoramaTimings& t = b.timings;
-  EXPECT_GT(t.total_s, 0.0);
-  EXPECT_LE(t.layout_s + t.low_warp_s + t.gains_s + t.seams_s + t.pieces_s + t.feed_s + t.blend_s,
-            t.total_s + 1e-6);
+  const double stages[] = {t.layout_s, t.low_warp_s, t.gains_s, t.seams_s, t.pieces_s, t.feed_s, t.blend_s};
+  double sum = 0.0;
+  for (const double s : stages) {
+    EXPECT_GT(s, 0.0);
+    sum += s;
+  }
+  std::printf("panorama stages: %.4f s of %.4f s total (pieces %.4f, feed %.4f)\n", sum, t.total_s,
+              t.pieces_s, t.feed_s);
+  EXPECT_LE(sum, t.total_s + 1e-9);
+  EXPECT_GE(sum, 0.99 * t.total_s - 0.01);
   PanoramaOptions bad;
   bad.num_threads = -1;
   EXPECT_THROW(ComposePanorama(views, poses, intrinsics, bad), Error);
