@@ -1,6 +1,7 @@
 #include "ptzmr/map/photometric_align.h"
 
 #include "bilinear3.h"
+#include "fixed_text.h"
 #include "ptzmr/geometry/rotation.h"
 #include "ptzmr/map/focal_statistics.h"
 #include "ptzmr/util/error.h"
@@ -330,11 +331,7 @@ private:
   const FocalPrior& focal_prior_;
 };
 
-std::string Fixed(double value, int digits) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.*f", digits, value);
-  return buffer;
-}
+using map_detail::Fixed;
 
 // The target's own information Λ (pixel units) over its pixels (where `mask` is set, or all but the
 // border), less the share of its sensor noise, clamped positive semi-definite; and what follows from

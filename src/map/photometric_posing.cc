@@ -1,4 +1,5 @@
 // PoseLeftOutViews (photometric_align.h): the map builder's use of the photometric alignment.
+#include "fixed_text.h"
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/geometry/rotation.h"
 #include "ptzmr/map/focal_statistics.h"
@@ -8,7 +9,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <map>
 #include <set>
 
@@ -19,11 +19,7 @@ double HalfDiagonalFovRad(double focal_px, const CameraIntrinsics& intrinsics) {
   return std::atan(0.5 * std::hypot(intrinsics.width, intrinsics.height) / std::max(focal_px, 1.0));
 }
 
-std::string Fixed(double value, int digits) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.*f", digits, value);
-  return buffer;
-}
+using map_detail::Fixed;
 
 Eigen::Vector3d Axis(const PtzPose& pose) {
   return MountFromCam(pose.pan_rad, pose.tilt_rad).col(2);
