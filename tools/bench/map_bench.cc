@@ -22,6 +22,7 @@
 //
 // Usage: ptzmr_map_bench --views DATASET/background [--views ...] [--no-stitcher] [--no-hugin]
 // Make data sets with `ptzmr synth --panorama ../shared/data/panoramas/... --out DATASET`.
+#include "cpu_clock.h"
 #include "hugin_runner.h"
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/geometry/rotation.h"
@@ -37,7 +38,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <ctime>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/stitching.hpp>
@@ -46,16 +46,11 @@
 
 namespace {
 
+using ptzmr::bench::ProcessCpuSeconds;
+
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
-}
-
-// CPU time of the whole process (every thread, OpenCV's and Ceres' pools included).
-double CpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
 struct Result {
@@ -151,7 +146,7 @@ Result RunPtzmr(const std::vector<cv::Mat>& images, const std::vector<std::strin
                 const std::vector<ptzmr::ViewRow>& readings, const ptzmr::MapBuildOptions& map) {
   Result r{"ptzmr", 0.0, 0.0, {}, {}};
   const auto start = Clock::now();
-  const double cpu_start = CpuSeconds();
+  const double cpu_start = ProcessCpuSeconds();
   const ptzmr::SiftOptions sift = ptzmr::PoseSiftOptions(map, images[0].cols);
   std::vector<ptzmr::FeatureSet> features = ptzmr::DetectSiftEach(images, sift, map.num_threads);
   std::vector<ptzmr::ViewFeatures> views(images.size());
@@ -173,7 +168,7 @@ Result RunPtzmr(const std::vector<cv::Mat>& images, const std::vector<std::strin
   if (map.photometric_posing)
     photometric = ptzmr::PoseLeftOutViews(views, intrinsics, map.photometric, &report);
   r.seconds = Seconds(start);
-  r.cpu_seconds = CpuSeconds() - cpu_start;
+  r.cpu_seconds = ProcessCpuSeconds() - cpu_start;
   std::printf(
       "ptzmr stages: sift %.3f s (scale %.2f), pairs %.3f s (%d candidates, %d verified), refine %.3f s "
       "(%d pairs, %d matches), bundle %.3f s (%d matches, %d iterations, rms %.3f px)\n",
@@ -197,14 +192,14 @@ Result RunStitcher(const std::vector<cv::Mat>& images, const std::vector<std::st
                    const std::map<std::string, ptzmr::ViewPoseRow>& truth) {
   Result r{"cv-stitcher", 0.0, 0.0, {}, {}};
   const auto start = Clock::now();
-  const double cpu_start = CpuSeconds();
+  const double cpu_start = ProcessCpuSeconds();
   cv::Ptr<cv::Stitcher> stitcher = cv::Stitcher::create(cv::Stitcher::PANORAMA);
   stitcher->setFeaturesFinder(cv::SIFT::create());
   stitcher->setBundleAdjuster(cv::makePtr<cv::detail::BundleAdjusterRay>());
   stitcher->setRegistrationResol(cv::Stitcher::ORIG_RESOL);
   const cv::Stitcher::Status status = stitcher->estimateTransform(images);
   r.seconds = Seconds(start);
-  r.cpu_seconds = CpuSeconds() - cpu_start;
+  r.cpu_seconds = ProcessCpuSeconds() - cpu_start;
   if (status == cv::Stitcher::OK)
     r.poses = FromOpenCv(stitcher->cameras(), stitcher->component(), names, truth);
   return r;
@@ -215,7 +210,7 @@ Result RunDetail(const std::vector<cv::Mat>& images, const std::vector<std::stri
   using namespace cv::detail;
   Result r{"cv-detail", 0.0, 0.0, {}, {}};
   const auto start = Clock::now();
-  const double cpu_start = CpuSeconds();
+  const double cpu_start = ProcessCpuSeconds();
   std::vector<ImageFeatures> features(images.size());
   cv::Ptr<cv::Feature2D> finder = cv::SIFT::create();
   computeImageFeatures(finder, images, features);
@@ -252,7 +247,7 @@ Result RunDetail(const std::vector<cv::Mat>& images, const std::vector<std::stri
       cameras[i].R = rmats[i];
   }
   r.seconds = Seconds(start);
-  r.cpu_seconds = CpuSeconds() - cpu_start;
+  r.cpu_seconds = ProcessCpuSeconds() - cpu_start;
   if (ok)
     r.poses = FromOpenCv(cameras, indices, names, truth);
   return r;

@@ -8,6 +8,7 @@
 // the seams have choices to make. Build Release; run alone.
 //
 //   ptzmr_panorama_bench [--panorama FILE] [--threads N] [--repeats N]
+#include "cpu_clock.h"
 #include "ptzmr/geometry/angles.h"
 #include "ptzmr/map/panorama.h"
 #include "ptzmr/synth/view_render.h"
@@ -17,7 +18,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -26,6 +26,8 @@
 #include <vector>
 
 namespace {
+
+using ptzmr::bench::ProcessCpuSeconds;
 
 struct ViewSet {
   std::string name;
@@ -67,12 +69,6 @@ struct Run {
   double wall_s = 1e300;
   double cpu_s = 0.0;
 };
-
-double ProcessCpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
 
 Run Compose(const ViewSet& set, int threads, int repeats, double seam_total_megapix) {
   ptzmr::PanoramaOptions options;

@@ -11,6 +11,7 @@
 //     back, in place of the window's blit) beside the tracker's own rate on a 1280 × 720 sequence of the
 //     built-in scene tracked against a key-ray map of it: rendering must not be what limits `track --show`.
 // Release build; prints a table and the load average (other processes share the machine).
+#include "cpu_clock.h"
 #include "ptzmr/features/sift.h"
 #include "ptzmr/geometry/camera.h"
 #include "ptzmr/geometry/equirect.h"
@@ -26,7 +27,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <fstream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -35,13 +35,9 @@
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using ptzmr::bench::ProcessCpuSeconds;
 
-double CpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
+using Clock = std::chrono::steady_clock;
 
 std::string LoadAverage() {
   std::ifstream in("/proc/loadavg");
@@ -59,14 +55,14 @@ template <typename F> Rate Measure(double min_seconds, int min_frames, F&& frame
   frame(); // warm up (shader compilation, texture residency)
   int n = 0;
   const auto start = Clock::now();
-  const double cpu_start = CpuSeconds();
+  const double cpu_start = ProcessCpuSeconds();
   double elapsed = 0.0;
   while (n < min_frames || elapsed < min_seconds) {
     frame();
     ++n;
     elapsed = std::chrono::duration<double>(Clock::now() - start).count();
   }
-  return {n / elapsed, 1e3 * (CpuSeconds() - cpu_start) / n};
+  return {n / elapsed, 1e3 * (ProcessCpuSeconds() - cpu_start) / n};
 }
 
 void PrintRate(const std::string& what, const Rate& r, const std::string& note = "") {
@@ -114,12 +110,12 @@ Rate TrackerRate(int width, int height, int frames) {
   Tracker tracker(map, camera, TrackerOptions{});
   int tracked = 0;
   const auto start = Clock::now();
-  const double cpu_start = CpuSeconds();
+  const double cpu_start = ProcessCpuSeconds();
   for (int i = 0; i < frames; ++i)
     tracked += tracker.Track(images[static_cast<std::size_t>(i)], i / 25.0).status == PoseStatus::kTracked;
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
   std::printf("(tracker: %d of %d frames tracked, %zu key-rays)\n", tracked, frames, map.size());
-  return {frames / elapsed, 1e3 * (CpuSeconds() - cpu_start) / frames};
+  return {frames / elapsed, 1e3 * (ProcessCpuSeconds() - cpu_start) / frames};
 }
 
 } // namespace
