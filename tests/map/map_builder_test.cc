@@ -19,6 +19,7 @@
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <regex>
 
 namespace ptzmr {
 namespace {
@@ -199,8 +200,11 @@ void CheckEndToEnd(const std::string& panorama, std::uint32_t seed) {
   const auto views = tmp / "data" / "background";
   const testing::RunResult r = testing::RunPtzmr(
       {"-q", "map", "--views", views.string(), "--out", (tmp / "scene.map").string(), "--panorama",
-       (tmp / "pano.png").string(), "--poses-out", (tmp / "poses.csv").string()});
+       (tmp / "pano.png").string(), "--poses-out", (tmp / "poses.csv").string(), "--timings"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  // --timings: the panorama's sub-stages on standard error (quiet or not).
+  EXPECT_TRUE(std::regex_search(r.err, std::regex(R"(panorama \d+x\d+, \d+ pieces: [0-9.]+ s \(layout )")))
+      << r.err;
   std::printf("%s", r.out.c_str());
   const std::vector<ViewPoseRow> truth = ReadViewPoses(views / "truth.csv");
   const std::vector<ViewPoseRow> poses = ReadViewPoses(tmp / "poses.csv");

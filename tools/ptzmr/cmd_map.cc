@@ -27,6 +27,7 @@ struct MapCommandOptions {
   bool roll = false;
   bool no_panorama = false;
   int threads = 0;
+  bool timings = false;
 };
 
 void WriteImageAtomically(const std::filesystem::path& path, const cv::Mat& image) {
@@ -55,6 +56,7 @@ void RunMap(const MapCommandOptions& o) {
   options.poses.bundle.num_threads = o.threads > 0 ? o.threads : 2;
   options.panorama.max_width = o.max_panorama_width;
   options.make_panorama = !o.no_panorama;
+  options.panorama.print_timings = o.timings;
   // Fail on an unwritable output before the long work, not after.
   for (const std::string& out : {o.out, o.panorama, o.poses_out}) {
     if (out.empty())
@@ -132,6 +134,9 @@ void AddMapCommand(CLI::App& app) {
   sub->add_flag("--roll", o->roll, "Also estimate a fixed roll of the camera on its mount");
   sub->add_option("--threads", o->threads, "Threads for matching and bundle adjustment (0 = all cores)")
       ->capture_default_str();
+  sub->add_flag("--timings", o->timings,
+                "Also print the seconds of the panorama's sub-stages (layout, low-resolution warps, gains, "
+                "seams, pieces, blender feed, blend) on standard error (profiling)");
   sub->callback([o] { RunMap(*o); });
 }
 
