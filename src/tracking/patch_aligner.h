@@ -1,0 +1,71 @@
+// Tracker internals: a precise per-point patch aligner, to follow anchors (features of a detection's
+// frame) into a later frame whose view has turned and zoomed since.
+//
+// Inverse compositional Lucas–Kanade (Baker & Matthews 2004, "Lucas-Kanade 20 Years On: A Unifying
+// Framework", IJCV 56(3), Sec. 3.2) with a translation-only warp, coarse to fine:
+//  - the template of a point is sampled from the anchor frame's OWN pyramid level THROUGH the
+//    homography H (anchor -> predicted frame, x' ~ K' R'^T R K^-1 x for a rotating, zooming camera):
+//    template pixel u (about the point's predicted position c = H(p)) takes the anchor level's value at
+//    H_l^-1(c_l + u) (float bilinear, exact per pixel). This replaces warping the whole anchor frame
+//    (4.9 ms at 1280 x 720 plus its pyramid) by a cost proportional to window² per point;
+//  - its gradients (central differences of the sampled template, i.e. of the warped image), Gaussian
+//    window weights w(u) and the 2x2 Hessian sum w ∇T ∇T^T are computed once per point and level
+//    (B&M eq. 40-41: the inverse compositional Hessian does not depend on the estimate);
+//  - Gauss–Newton on the current frame's level: Δ = Hess^-1 sum w ∇T (I(g + u) - T(u)), g <- g - Δ
+//    (B&M eq. 35-36, the composition with the inverted increment of a translation); every window pixel
+//    of I(g + u) shares g's sub-pixel fraction, so one set of four bilinear weights serves the whole
+//    window (contiguous rows, vectorisable);
+//  - optionally a gain and offset per point (I ≈ α T + β, solved in closed form from the window each
+//    iteration and divided out of the residual), for frames whose exposure changed;
+//  - window pixels outside either frame get no weight (a clamped or mirrored border is no evidence and
+//    biases points near the frame's edge); the mask is fixed per level, at the level's start estimate;
+//  - stop when |Δ| < stop_step_px at level 0 (0.01 level pixels at coarser levels, which only start the
+//    next); a point fails (ok = false) when its template's
+//    smallest Hessian eigenvalue per unit weight is below min_eigenvalue (featureless), when less than half
+//    its window lies in both frames, when its template falls behind the camera, or when the result is not
+//    finite or leaves the frame.
+//
+// Pyramids: the layout of cv::buildOpticalFlowPyramid (8-bit single-channel levels, with or without
+// the interleaved derivative images, which are skipped), so the tracker's existing anchor and frame
+// pyramids serve unchanged; the levels' borders are not used (samples are clamped to the level).
+// Level l holds the frame at scale 2^-l (x_l = 2^-l x_0, the convention of OpenCV's pyramidal LK).
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace ptzmr::tracking_internal {
+
+struct PatchAlignOptions {
+  // Defaults from ptzmr_patch_align_bench: window 31 on 2 levels halves cv LK 15/4's rms and coherent
+  // error (a larger window averages the interpolation and quantisation error of more pixels).
+  int window_px = 31;         // odd side of the square window, at every level
+  int levels = 2;             // pyramid levels used (1 = full resolution only)
+  double window_sigma = 0.0;  // Gaussian weight's σ in level pixels; 0 = uniform weights
+  int iterations = 20;        // Gauss–Newton iterations per level at most
+  double stop_step_px = 1e-3; // stop a level when the step is below this (level-0 pixels)
+  // Smallest eigenvalue of the template's weighted mean ∇T ∇T^T, (grey levels per pixel)², at level 0.
+  double min_eigenvalue = 4.0;
+  bool gain_offset = false; // estimate I ≈ α T + β per point
+
+  void Check() const; // throws ptzmr::Error on a bad value
+};
+
+struct PatchAlignResult {
+  cv::Point2f position; // in the current frame (level-0 pixels)
+  bool ok = false;
+  float min_eigenvalue = 0.0f; // of the level-0 template, as min_eigenvalue
+  float residual = 0.0f;       // weighted rms of I - T at the end, grey levels
+  int iterations = 0;          // Gauss–Newton iterations over all levels
+};
+
+// Aligns each anchor_px[i] (anchor frame) into the current frame from start_px[i]; anchor_to_frame maps
+// anchor pixels to the current (predicted) frame. Both pyramids in cv::buildOpticalFlowPyramid layout,
+// with at least options.levels levels. *results is resized to anchor_px.size(); no exceptions (options
+// are checked by the caller: Check()). Mismatched inputs yield all points not ok.
+void AlignPatches(const std::vector<cv::Mat>& anchor_pyramid, const std::vector<cv::Point2f>& anchor_px,
+                  const cv::Matx33d& anchor_to_frame, const std::vector<cv::Point2f>& start_px,
+                  const std::vector<cv::Mat>& frame_pyramid, const PatchAlignOptions& options,
+                  std::vector<PatchAlignResult>* results);
+
+} // namespace ptzmr::tracking_internal

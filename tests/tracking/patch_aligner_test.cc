@@ -1,0 +1,212 @@
+// The patch aligner (inverse compositional LK through a homography) on a synthetic texture with exact
+// truth: the anchor image is a band-limited sum of sinusoids f(x), the current frame f(H^-1 x) sampled
+// exactly (then rounded to 8 bits), so anchor pixel p lies at H(p) in the current frame. Every point is
+// started 3 px off its truth.
+#include "../../src/tracking/patch_aligner.h" // tracker internals
+#include "ptzmr/util/error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <gtest/gtest.h>
+#include <opencv2/video/tracking.hpp>
+#include <random>
+
+namespace ptzmr::tracking_internal {
+namespace {
+
+constexpr int kWidth = 320, kHeight = 240;
+
+// f(x, y): 24 sinusoids of wavelengths 8..40 px, random directions and phases (seeded), in 20..235.
+struct Texture {
+  struct Wave {
+    double kx, ky, phase, amplitude;
+  };
+  std::vector<Wave> waves;
+  explicit Texture(unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    for (int i = 0; i < 24; ++i) {
+      const double wavelength = 8.0 + 32.0 * unit(rng), angle = 2.0 * M_PI * unit(rng);
+      waves.push_back({2.0 * M_PI / wavelength * std::cos(angle), 2.0 * M_PI / wavelength * std::sin(angle),
+                       2.0 * M_PI * unit(rng), 1.0});
+    }
+  }
+  double operator()(double x, double y) const {
+    double v = 0;
+    for (const Wave& w : waves)
+      v += w.amplitude * std::sin(w.kx * x + w.ky * y + w.phase);
+    return 127.5 + 107.5 * v / std::sqrt(0.5 * static_cast<double>(waves.size())) / 2.5;
+  }
+};
+
+cv::Point2d Apply(const cv::Matx33d& h, cv::Point2d p) {
+  const cv::Vec3d q = h * cv::Vec3d(p.x, p.y, 1.0);
+  return {q[0] / q[2], q[1] / q[2]};
+}
+
+// The image g(x) = gain * f(h_inv x) + offset, 8-bit; with flat_right the right half is a constant.
+cv::Mat Render(const Texture& f, const cv::Matx33d& h_inv, double gain = 1.0, double offset = 0.0,
+               bool flat_right = false) {
+  cv::Mat image(kHeight, kWidth, CV_8UC1);
+  for (int y = 0; y < kHeight; ++y)
+    for (int x = 0; x < kWidth; ++x) {
+      const cv::Point2d p = Apply(h_inv, cv::Point2d(x, y));
+      const double v =
+          flat_right && p.x > kWidth / 2 ? 128.0 : gain * std::clamp(f(p.x, p.y), 0.0, 255.0) + offset;
+      image.at<std::uint8_t>(y, x) = cv::saturate_cast<std::uint8_t>(v);
+    }
+  return image;
+}
+
+// Rotation by angle_deg and scale about the image centre, then a shift.
+cv::Matx33d Similarity(double scale, double angle_deg, double shift_x = 0.0, double shift_y = 0.0) {
+  const double a = angle_deg * M_PI / 180.0, c = scale * std::cos(a), s = scale * std::sin(a);
+  const double cx = 0.5 * (kWidth - 1), cy = 0.5 * (kHeight - 1);
+  return cv::Matx33d(c, -s, cx - c * cx + s * cy + shift_x, s, c, cy - s * cx - c * cy + shift_y, 0, 0, 1);
+}
+
+struct Errors {
+  int ok = 0, total = 0;
+  double max_px = 0, mean_x = 0, mean_y = 0;
+};
+
+// Aligns a grid of anchor points of `anchor` into `frame`; truth = h_true(p), start 3 px off it (in
+// alternating directions), the aligner given h_given as the anchor -> predicted-frame homography.
+Errors Align(const cv::Mat& anchor, const cv::Mat& frame, const cv::Matx33d& h_true,
+             const cv::Matx33d& h_given, const PatchAlignOptions& options, double x_from = 40,
+             double x_to = kWidth - 40) {
+  std::vector<cv::Mat> anchor_pyramid, frame_pyramid;
+  const cv::Size window(options.window_px, options.window_px);
+  cv::buildOpticalFlowPyramid(anchor, anchor_pyramid, window, options.levels - 1, true); // derivatives
+  cv::buildOpticalFlowPyramid(frame, frame_pyramid, window, options.levels - 1, false);  // interleaved
+  std::vector<cv::Point2f> anchor_px, start_px;
+  std::vector<cv::Point2d> truth;
+  int k = 0;
+  for (double y = 45; y <= kHeight - 45; y += 25)
+    for (double x = x_from; x <= x_to; x += 25.3, ++k) {
+      const cv::Point2d p(x + 0.37, y + 0.61), t = Apply(h_true, p);
+      const double dx = (k % 2 ? 3.0 : -3.0) / std::sqrt(2.0), dy = (k % 3 ? 3.0 : -3.0) / std::sqrt(2.0);
+      anchor_px.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
+      start_px.emplace_back(static_cast<float>(t.x + dx), static_cast<float>(t.y + dy));
+      truth.push_back(t);
+    }
+  std::vector<PatchAlignResult> results;
+  AlignPatches(anchor_pyramid, anchor_px, h_given, start_px, frame_pyramid, options, &results);
+  Errors e;
+  e.total = static_cast<int>(truth.size());
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    if (!results[i].ok)
+      continue;
+    const double dx = static_cast<double>(results[i].position.x) - truth[i].x;
+    const double dy = static_cast<double>(results[i].position.y) - truth[i].y;
+    e.max_px = std::max(e.max_px, std::hypot(dx, dy));
+    e.mean_x += dx, e.mean_y += dy;
+    ++e.ok;
+  }
+  if (e.ok > 0)
+    e.mean_x /= e.ok, e.mean_y /= e.ok;
+  return e;
+}
+
+PatchAlignOptions Defaults() {
+  PatchAlignOptions o;
+  o.Check();
+  return o;
+}
+
+// Every point found, worst error and coherent (mean) error within the stated tolerances.
+void ExpectRecovered(const Errors& e, double max_px, double mean_px) {
+  std::printf("  %d/%d points, worst %.4f px, mean (%.4f, %.4f) px\n", e.ok, e.total, e.max_px, e.mean_x,
+              e.mean_y);
+  EXPECT_EQ(e.ok, e.total);
+  EXPECT_GT(e.total, 50);
+  EXPECT_LT(e.max_px, max_px);
+  EXPECT_LT(std::abs(e.mean_x), mean_px);
+  EXPECT_LT(std::abs(e.mean_y), mean_px);
+}
+
+TEST(PatchAligner, PureShiftFoundByTheAlignerAlone) {
+  const Texture f(1);
+  const cv::Matx33d shift = Similarity(1.0, 0.0, 2.3, -1.7);
+  const cv::Mat anchor = Render(f, cv::Matx33d::eye()), frame = Render(f, shift.inv());
+  // The prediction knows nothing of the shift (identity): the aligner finds 2.3, -1.7 and 3 px more.
+  ExpectRecovered(Align(anchor, frame, shift, cv::Matx33d::eye(), Defaults()), 0.02, 0.005);
+}
+
+TEST(PatchAligner, FivePercentZoomThroughTheHomography) {
+  const Texture f(2);
+  const cv::Matx33d zoom = Similarity(1.05, 0.0);
+  const cv::Mat anchor = Render(f, cv::Matx33d::eye()), frame = Render(f, zoom.inv());
+  ExpectRecovered(Align(anchor, frame, zoom, zoom, Defaults()), 0.02, 0.005);
+  // Without the homography (translation only) the 5 % zoom leaves errors many times larger.
+  const Errors plain = Align(anchor, frame, zoom, cv::Matx33d::eye(), Defaults());
+  EXPECT_GT(plain.max_px, 0.1);
+}
+
+TEST(PatchAligner, OneDegreeRotationWithAPredictionOffByAPixel) {
+  const Texture f(3);
+  const cv::Matx33d rotation = Similarity(1.0, 1.0, 0.4, 0.2);
+  const cv::Matx33d predicted = Similarity(1.0, 0.0, 1.2, -0.8) * rotation; // the prediction's error
+  const cv::Mat anchor = Render(f, cv::Matx33d::eye()), frame = Render(f, rotation.inv());
+  ExpectRecovered(Align(anchor, frame, rotation, predicted, Defaults()), 0.02, 0.005);
+}
+
+TEST(PatchAligner, GainAndOffsetOfTheFrame) {
+  const Texture f(4);
+  const cv::Matx33d zoom = Similarity(1.02, 0.3);
+  const cv::Mat anchor = Render(f, cv::Matx33d::eye()), frame = Render(f, zoom.inv(), 0.8, 30.0);
+  PatchAlignOptions o = Defaults();
+  o.gain_offset = true;
+  ExpectRecovered(Align(anchor, frame, zoom, zoom, o), 0.03, 0.005);
+}
+
+TEST(PatchAligner, FeaturelessPatchesRejected) {
+  const Texture f(5);
+  const cv::Mat anchor = Render(f, cv::Matx33d::eye(), 1.0, 0.0, true);
+  const cv::Mat frame = anchor.clone();
+  // Points well inside the flat right half: none ok; in the textured left half: all ok.
+  const Errors flat =
+      Align(anchor, frame, cv::Matx33d::eye(), cv::Matx33d::eye(), Defaults(), kWidth / 2 + 20, kWidth - 30);
+  EXPECT_GT(flat.total, 10);
+  EXPECT_EQ(flat.ok, 0);
+  const Errors textured =
+      Align(anchor, frame, cv::Matx33d::eye(), cv::Matx33d::eye(), Defaults(), 30, kWidth / 2 - 20);
+  EXPECT_EQ(textured.ok, textured.total);
+  EXPECT_LT(textured.max_px, 0.02);
+}
+
+TEST(PatchAligner, MismatchedInputsGiveNoPoint) {
+  const Texture f(6);
+  const cv::Mat image = Render(f, cv::Matx33d::eye());
+  std::vector<cv::Mat> pyramid;
+  cv::buildOpticalFlowPyramid(image, pyramid, cv::Size(15, 15), 0, false); // one level only
+  std::vector<PatchAlignResult> results;
+  AlignPatches(pyramid, {{100, 100}}, cv::Matx33d::eye(), {{100, 100}}, pyramid, Defaults(), &results);
+  ASSERT_EQ(results.size(), 1u);
+  EXPECT_FALSE(results[0].ok); // Defaults() needs more levels than the pyramids have
+  AlignPatches(pyramid, {{100, 100}, {50, 50}}, cv::Matx33d::eye(), {{100, 100}}, pyramid, Defaults(),
+               &results);
+  ASSERT_EQ(results.size(), 2u);
+  EXPECT_FALSE(results[0].ok || results[1].ok);
+}
+
+TEST(PatchAligner, CheckRefusesBadOptions) {
+  EXPECT_NO_THROW(PatchAlignOptions{}.Check());
+  const auto refused = [](auto change) {
+    PatchAlignOptions o;
+    change(o);
+    EXPECT_THROW(o.Check(), Error);
+  };
+  refused([](PatchAlignOptions& o) { o.window_px = 14; });
+  refused([](PatchAlignOptions& o) { o.window_px = 1; });
+  refused([](PatchAlignOptions& o) { o.levels = 0; });
+  refused([](PatchAlignOptions& o) { o.window_sigma = -1.0; });
+  refused([](PatchAlignOptions& o) { o.window_sigma = NAN; });
+  refused([](PatchAlignOptions& o) { o.iterations = 0; });
+  refused([](PatchAlignOptions& o) { o.stop_step_px = 0.0; });
+  refused([](PatchAlignOptions& o) { o.min_eigenvalue = -1.0; });
+}
+
+} // namespace
+} // namespace ptzmr::tracking_internal
