@@ -9,17 +9,12 @@
 #include "testing/testing.h"
 
 #include <chrono>
-#include <fcntl.h>
 #include <fstream>
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
-#include <poll.h>
-#include <signal.h>
-#include <sys/wait.h>
 #include <thread>
-#include <unistd.h>
 
 namespace ptzmr {
 namespace {
@@ -168,7 +163,7 @@ TEST(VideoSource, FolderIsSortedByNameAndABadImageIsAnEmptyFrame) {
 }
 
 // ---------------------------------------------------------------------------------------------------
-// Helper processes on the loopback interface, killed by pid at the end of each test.
+// Helper processes on the loopback interface, killed by their destructors at the end of each test.
 using ptzmr::testing::ChildProcess;
 using ptzmr::testing::RtspServer;
 

@@ -3,7 +3,6 @@
 #include <arpa/inet.h>
 #include <chrono>
 #include <cmath>
-#include <csignal>
 #include <cstdlib>
 #include <fstream>
 #include <netinet/in.h>
@@ -150,12 +149,6 @@ bool RtspServer::Start(const fs::path& media, int port) {
 void RtspServer::Kill() {
   if (process_)
     process_->Kill();
-  process_.reset();
-}
-
-void RtspServer::Stop(double timeout_s) {
-  if (process_)
-    process_->Stop(SIGTERM, timeout_s); // kills it after timeout_s
   process_.reset();
 }
 

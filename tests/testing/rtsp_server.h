@@ -37,11 +37,8 @@ public:
   // a server this object runs first. True once the server answers; otherwise false, with error() saying
   // why (the server's stderr included) and the process killed.
   bool Start(const std::filesystem::path& media = {}, int port = 0);
-  // SIGKILL at once (a stream cut midway), or SIGTERM and up to timeout_s for the exit, then SIGKILL.
+  // SIGKILL at once (a stream cut midway).
   void Kill();
-  void Stop(double timeout_s = 5.0);
-
-  bool running() const { return process_ != nullptr; }
   // The port of the last successful Start() (kept after Kill(), for a restart on the same port), or 0.
   int port() const { return port_; }
   std::string url() const;
