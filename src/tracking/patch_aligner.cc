@@ -12,6 +12,9 @@ namespace ptzmr::tracking_internal {
 void PatchAlignOptions::Check() const {
   Require(window_px >= 3 && window_px <= 101 && window_px % 2 == 1,
           "patch aligner: window_px must be odd, 3..101");
+  Require(coarse_window_px == 0 ||
+              (coarse_window_px >= 3 && coarse_window_px <= 101 && coarse_window_px % 2 == 1),
+          "patch aligner: coarse_window_px must be 0 or odd, 3..101");
   Require(levels >= 1 && levels <= 8, "patch aligner: levels must be 1..8");
   Require(std::isfinite(window_sigma) && window_sigma >= 0.0, "patch aligner: window_sigma must be >= 0");
   Require(iterations >= 1 && iterations <= 1000, "patch aligner: iterations must be 1..1000");
@@ -79,8 +82,8 @@ struct Workspace {
   std::vector<float> wt;                  // w T (gain and offset)
   std::vector<float> image;               // I(g + u)
 
-  void Init(const PatchAlignOptions& o) {
-    window = o.window_px;
+  void Init(const PatchAlignOptions& o, int window_px) {
+    window = window_px;
     half = window / 2;
     padded = (window + kLanes - 1) / kLanes * kLanes;
     const std::size_t n = static_cast<std::size_t>(window * padded);
@@ -252,10 +255,10 @@ void AlignPatches(const std::vector<cv::Mat>& anchor_pyramid, const std::vector<
   if (!std::isfinite(cv::determinant(anchor_to_frame)) || cv::determinant(anchor_to_frame) == 0.0)
     return;
   const int anchor_step = PyramidStep(anchor_pyramid), frame_step = PyramidStep(frame_pyramid);
-  Workspace ws;
-  ws.Init(options);
-  const std::size_t n = ws.templ.size();
-  std::vector<float> residual(n);
+  Workspace fine, coarse; // level 0, and the coarser levels (which only start the next)
+  fine.Init(options, options.window_px);
+  coarse.Init(options, options.coarse_window_px > 0 ? options.coarse_window_px : options.window_px);
+  std::vector<float> residual(std::max(fine.templ.size(), coarse.templ.size()));
   const cv::Mat& frame0 = frame_pyramid[0];
 
   for (std::size_t k = 0; k < anchor_px.size(); ++k) {
@@ -277,6 +280,8 @@ void AlignPatches(const std::vector<cv::Mat>& anchor_pyramid, const std::vector<
       f2a(0, 2) *= s, f2a(1, 2) *= s, f2a(2, 0) /= s, f2a(2, 1) /= s;
       const cv::Mat& level = frame_pyramid[static_cast<std::size_t>(l * frame_step)];
       cv::Point2d gl(s * g.x, s * g.y);
+      Workspace& ws = l == 0 ? fine : coarse;
+      const std::size_t n = ws.templ.size();
       LevelTemplate t;
       if (!BuildTemplate(anchor_pyramid[static_cast<std::size_t>(l * anchor_step)], f2a,
                          cv::Point2d(s * centre.x, s * centre.y), level.size(), gl, &ws, &t)) {

@@ -116,11 +116,11 @@ PatchAlignOptions Defaults() {
 }
 
 // Every point found, worst error and coherent (mean) error within the stated tolerances.
-void ExpectRecovered(const Errors& e, double max_px, double mean_px) {
+void ExpectRecovered(const Errors& e, double max_px, double mean_px, int min_points = 50) {
   std::printf("  %d/%d points, worst %.4f px, mean (%.4f, %.4f) px\n", e.ok, e.total, e.max_px, e.mean_x,
               e.mean_y);
   EXPECT_EQ(e.ok, e.total);
-  EXPECT_GT(e.total, 50);
+  EXPECT_GE(e.total, min_points);
   EXPECT_LT(e.max_px, max_px);
   EXPECT_LT(std::abs(e.mean_x), mean_px);
   EXPECT_LT(std::abs(e.mean_y), mean_px);
@@ -150,6 +150,18 @@ TEST(PatchAligner, OneDegreeRotationWithAPredictionOffByAPixel) {
   const cv::Matx33d predicted = Similarity(1.0, 0.0, 1.2, -0.8) * rotation; // the prediction's error
   const cv::Mat anchor = Render(f, cv::Matx33d::eye()), frame = Render(f, rotation.inv());
   ExpectRecovered(Align(anchor, frame, rotation, predicted, Defaults()), 0.02, 0.005);
+}
+
+// Windows that hang over the edge of either frame: the pixels outside get no weight (a clamped border
+// is no evidence; with it, such points were off by up to 1.5 px in the bench).
+TEST(PatchAligner, PointsAtTheFramesEdges) {
+  const Texture f(7);
+  const cv::Mat anchor = Render(f, cv::Matx33d::eye());
+  const cv::Matx33d left = Similarity(1.0, 0.0, -31.0, 0.4), right = Similarity(1.0, 0.0, 31.0, -0.3);
+  // Anchors 33.4 px from the anchor's left edge land 2.4 px from the frame's: the frame window is cut.
+  ExpectRecovered(Align(anchor, Render(f, left.inv()), left, left, Defaults(), 33, 34), 0.03, 0.01, 5);
+  // Anchors 2.4 px from the anchor's left edge: the template is cut.
+  ExpectRecovered(Align(anchor, Render(f, right.inv()), right, right, Defaults(), 2, 3), 0.03, 0.01, 5);
 }
 
 TEST(PatchAligner, GainAndOffsetOfTheFrame) {

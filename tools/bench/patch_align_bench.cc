@@ -110,8 +110,9 @@ Pair MakePair(const cv::Mat& panorama, const Motion& m, const CameraIntrinsics& 
 
 struct Method {
   std::string name;
-  // Follows the pair's anchors; *found gets positions (NaN when lost); returns (follow µs, warp µs).
-  std::function<std::pair<double, double>(const Pair&, std::vector<cv::Point2f>*)> run;
+  // Follows the pair's anchors; *found gets positions (NaN when lost), *iterations the Gauss–Newton
+  // iterations per point (0 for cv); returns (follow µs, warp µs).
+  std::function<std::pair<double, double>(const Pair&, std::vector<cv::Point2f>*, double*)> run;
 };
 
 double Seconds(std::chrono::steady_clock::time_point t0) {
@@ -120,7 +121,8 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
 
 Method CvLk(int window, int levels) {
   return {"cv LK " + std::to_string(window) + "/" + std::to_string(levels) + " + warp",
-          [window, levels](const Pair& p, std::vector<cv::Point2f>* found) {
+          [window, levels](const Pair& p, std::vector<cv::Point2f>* found, double* iterations) {
+            *iterations = 0.0;
             const cv::Size win(window, window);
             const auto t0 = std::chrono::steady_clock::now();
             cv::Mat warped;
@@ -154,7 +156,7 @@ Method CvLk(int window, int levels) {
 
 Method Aligner(const std::string& name, PatchAlignOptions o) {
   o.Check();
-  return {name, [o](const Pair& p, std::vector<cv::Point2f>* found) {
+  return {name, [o](const Pair& p, std::vector<cv::Point2f>* found, double* iterations) {
             // The tracker's anchor pyramid (with derivatives) and frame pyramid exist already: not timed.
             const cv::Size win(o.window_px, o.window_px);
             std::vector<cv::Mat> anchor_pyramid, frame_pyramid;
@@ -166,6 +168,9 @@ Method Aligner(const std::string& name, PatchAlignOptions o) {
                          &results);
             const double follow_s = Seconds(t0);
             found->resize(results.size());
+            *iterations = 0.0;
+            for (const PatchAlignResult& r : results)
+              *iterations += r.iterations / static_cast<double>(results.size());
             for (std::size_t i = 0; i < results.size(); ++i)
               (*found)[i] = results[i].ok ? results[i].position : cv::Point2f(NAN, NAN);
             return std::make_pair(1e6 * follow_s, 0.0);
@@ -173,8 +178,8 @@ Method Aligner(const std::string& name, PatchAlignOptions o) {
 }
 
 struct Figures {
-  double found = 0, rms = 0, coherent = 0, coherent_max = 0, pan_err = 0, tilt_err = 0, follow_us = 0,
-         warp_us = 0;
+  double iterations = 0, found = 0, rms = 0, coherent = 0, coherent_max = 0, pan_err = 0, tilt_err = 0,
+         follow_us = 0, warp_us = 0;
   int cases = 0;
 };
 
@@ -205,20 +210,21 @@ int main(int argc, char** argv) {
 
     std::vector<Method> methods = {CvLk(15, 4), CvLk(31, 2)};
     PatchAlignOptions o;
-    methods.push_back(Aligner("aligner defaults", o)); // 31/2
-    const auto variant = [&](const std::string& name, int window, int levels, double sigma, bool gain,
-                             double min_eigenvalue) {
+    methods.push_back(Aligner("aligner defaults", o)); // 31/2, coarse window 15
+    const auto variant = [&](const std::string& name, const std::function<void(PatchAlignOptions&)>& change) {
       PatchAlignOptions v = o;
-      v.window_px = window, v.levels = levels, v.window_sigma = sigma, v.gain_offset = gain;
-      v.min_eigenvalue = min_eigenvalue;
+      change(v);
       methods.push_back(Aligner(name, v));
     };
-    variant("aligner 15/3", 15, 3, 0.0, false, o.min_eigenvalue);
-    variant("aligner 21/3", 21, 3, 0.0, false, o.min_eigenvalue);
-    variant("aligner 31/2 sigma10", 31, 2, 10.0, false, o.min_eigenvalue);
-    variant("aligner 31/2 gain", 31, 2, 0.0, true, o.min_eigenvalue);
-    variant("aligner 31/2 eig0.5", 31, 2, 0.0, false, 0.5);
-    variant("aligner 31/3", 31, 3, 0.0, false, o.min_eigenvalue);
+    variant("aligner 15/3", [](PatchAlignOptions& v) { v.window_px = 15, v.levels = 3; });
+    variant("aligner 21/3 c21",
+            [](PatchAlignOptions& v) { v.window_px = 21, v.levels = 3, v.coarse_window_px = 0; });
+    variant("aligner 31/2 c31", [](PatchAlignOptions& v) { v.coarse_window_px = 0; });
+    variant("aligner 31/3", [](PatchAlignOptions& v) { v.levels = 3; });
+    variant("aligner 25/2", [](PatchAlignOptions& v) { v.window_px = 25; });
+    variant("aligner 31/2 sigma10", [](PatchAlignOptions& v) { v.window_sigma = 10.0; });
+    variant("aligner 31/2 gain", [](PatchAlignOptions& v) { v.gain_offset = true; });
+    variant("aligner 31/2 eig0.5", [](PatchAlignOptions& v) { v.min_eigenvalue = 0.5; });
 
     std::vector<Figures> total(methods.size());
     if (detail)
@@ -230,9 +236,9 @@ int main(int argc, char** argv) {
         const double n = static_cast<double>(p.anchor_px.size());
         for (std::size_t mi = 0; mi < methods.size(); ++mi) {
           std::vector<cv::Point2f> found;
-          double follow_us = 1e30, warp_us = 1e30;
+          double follow_us = 1e30, warp_us = 1e30, iterations = 0.0;
           for (int r = 0; r < repeats; ++r) {
-            const auto [f, w] = methods[mi].run(p, &found);
+            const auto [f, w] = methods[mi].run(p, &found, &iterations);
             follow_us = std::min(follow_us, f), warp_us = std::min(warp_us, w);
           }
           double sx = 0, sy = 0, s2 = 0;
@@ -249,6 +255,7 @@ int main(int argc, char** argv) {
           }
           const double c = static_cast<double>(px.size());
           Figures f;
+          f.iterations = iterations;
           f.found = c / n;
           f.rms = std::sqrt(s2 / c);
           f.coherent = std::hypot(sx / c, sy / c);
@@ -264,6 +271,7 @@ int main(int argc, char** argv) {
           Figures& t = total[mi];
           t.found += f.found, t.rms += f.rms, t.coherent += f.coherent, t.pan_err += f.pan_err,
               t.tilt_err += f.tilt_err, t.follow_us += f.follow_us, t.warp_us += f.warp_us;
+          t.iterations += f.iterations;
           t.coherent_max = std::max(t.coherent_max, f.coherent);
           ++t.cases;
         }
@@ -271,18 +279,19 @@ int main(int argc, char** argv) {
     std::printf("\nMeans over %d cases (2 scenes x %zu motions, 1280x720, f %.0f px, up to %d SIFT anchors, "
                 "prediction off by %.3f deg); cost = min of %d runs, one thread\n",
                 total[0].cases, std::size(kMotions), kFocalPx, points, prediction_error, repeats);
-    std::printf("%-20s %6s %8s %8s %8s %10s %10s %8s %8s %8s | %6s %6s %6s\n", "method", "found", "rms px",
-                "coh px", "coh max", "pan deg", "tilt deg", "us/pt", "+warp", "total", "x rms", "x coh",
-                "x cost");
+    std::printf("%-20s %6s %8s %8s %8s %10s %10s %8s %8s %8s | %6s %6s %6s %5s\n", "method", "found",
+                "rms px", "coh px", "coh max", "pan deg", "tilt deg", "us/pt", "+warp", "total", "x rms",
+                "x coh", "x cost", "it/pt");
     const Figures& base = total[0];
     for (std::size_t mi = 0; mi < methods.size(); ++mi) {
       const Figures& t = total[mi];
       const double c = t.cases;
       const double cost = (t.follow_us + t.warp_us) / c, base_cost = (base.follow_us + base.warp_us) / c;
-      std::printf("%-20s %5.1f%% %8.4f %8.4f %8.4f %10.6f %10.6f %8.2f %8.2f %8.2f | %6.2f %6.2f %6.2f\n",
-                  methods[mi].name.c_str(), 100.0 * t.found / c, t.rms / c, t.coherent / c, t.coherent_max,
-                  t.pan_err / c, t.tilt_err / c, t.follow_us / c, t.warp_us / c, cost, t.rms / base.rms,
-                  t.coherent / base.coherent, cost / base_cost);
+      std::printf(
+          "%-20s %5.1f%% %8.4f %8.4f %8.4f %10.6f %10.6f %8.2f %8.2f %8.2f | %6.2f %6.2f %6.2f %5.1f\n",
+          methods[mi].name.c_str(), 100.0 * t.found / c, t.rms / c, t.coherent / c, t.coherent_max,
+          t.pan_err / c, t.tilt_err / c, t.follow_us / c, t.warp_us / c, cost, t.rms / base.rms,
+          t.coherent / base.coherent, cost / base_cost, t.iterations / c);
     }
   } catch (const Error& e) {
     std::fprintf(stderr, "ptzmr_patch_align_bench: %s\n", e.what());
