@@ -19,11 +19,12 @@
 //    iteration and divided out of the residual), for frames whose exposure changed;
 //  - window pixels outside either frame get no weight (a clamped or mirrored border is no evidence and
 //    biases points near the frame's edge); the mask is fixed per level, at the level's start estimate;
-//  - stop when |Δ| < stop_step_px at level 0 (0.01 level pixels at coarser levels, which only start the
-//    next); a point fails (ok = false) when its template's
-//    smallest Hessian eigenvalue per unit weight is below min_eigenvalue (featureless), when less than half
-//    its window lies in both frames, when its template falls behind the camera, or when the result is not
-//    finite or leaves the frame.
+//  - stop when |Δ| < stop_step_px at level 0 (0.01 level pixels at coarser levels, which only start
+//    the next); a point fails (ok = false) when its template's smallest Hessian eigenvalue per unit
+//    weight is below min_eigenvalue (featureless), when less than half its window lies in both frames,
+//    when its template falls behind the camera, or when the result is not finite or leaves the frame.
+//  Measured (ptzmr_patch_align_bench, 1280 x 720, exact truth): with the defaults, 0.28x the rms and
+//  0.32x the coherent error of cv LK 15/4 with the warp, at 0.57x its cost per point counting the warp.
 //
 // Pyramids: the layout of cv::buildOpticalFlowPyramid (8-bit single-channel levels, with or without
 // the interleaved derivative images, which are skipped), so the tracker's existing anchor and frame
@@ -31,6 +32,7 @@
 // Level l holds the frame at scale 2^-l (x_l = 2^-l x_0, the convention of OpenCV's pyramidal LK).
 #pragma once
 
+#include <cstdint>
 #include <opencv2/core.hpp>
 #include <vector>
 
@@ -70,5 +72,42 @@ void AlignPatches(const std::vector<cv::Mat>& anchor_pyramid, const std::vector<
                   const cv::Matx33d& anchor_to_frame, const std::vector<cv::Point2f>& start_px,
                   const std::vector<cv::Mat>& frame_pyramid, const PatchAlignOptions& options,
                   std::vector<PatchAlignResult>* results);
+
+struct PatchAlignWorkspace;
+
+// The templates of an anchor set, sampled once and aligned into many frames: the template of anchor p,
+// T(u) = A(H^-1(H(p) + u)), does not change when H gains a translation (H' = T_d H gives the same T), so
+// templates built for one predicted pose serve later frames while the rest of the warp holds (Drift).
+// AlignPatches is Build(keep = false) + Align. Memory: 4 floats per window pixel per level and anchor
+// (≈ 20 KB per anchor with the defaults).
+class PatchTemplates {
+public:
+  // keep = false only records the inputs (Align then samples each template as it goes). The anchor
+  // pyramid's levels are shared (cv::Mat), not copied: keep its pixels unchanged while in use.
+  void Build(const std::vector<cv::Mat>& anchor_pyramid, const std::vector<cv::Point2f>& anchor_px,
+             const cv::Matx33d& anchor_to_frame, const PatchAlignOptions& options, bool keep = true);
+  // As AlignPatches, for the anchors of Build, start_px in their order.
+  void Align(const std::vector<cv::Point2f>& start_px, const std::vector<cv::Mat>& frame_pyramid,
+             std::vector<PatchAlignResult>* results) const;
+  // How far the template pixels' sources move if anchor_to_frame replaced the homography of Build,
+  // translation aside: the largest shift of a window corner's source over the anchors, anchor
+  // pixels (infinite when unusable). Rebuild above a few hundredths of a pixel.
+  double Drift(const cv::Matx33d& anchor_to_frame) const;
+  std::size_t size() const { return anchor_px_.size(); }
+  std::size_t Bytes() const;
+
+private:
+  bool SampleLevel(std::size_t k, int level, PatchAlignWorkspace* ws) const;
+
+  PatchAlignOptions options_;
+  std::vector<cv::Mat> anchor_pyramid_;
+  cv::Matx33d anchor_to_frame_, frame_to_anchor_;
+  std::vector<cv::Point2f> anchor_px_;
+  std::vector<cv::Point2d> centres_; // H(p), NaN when unusable
+  bool valid_ = false;
+  std::size_t stride_ = 0;           // floats per anchor in store_
+  std::vector<float> store_;         // per anchor and level: T, ∂T/∂x, ∂T/∂y, anchor weights
+  std::vector<std::uint8_t> stored_; // per anchor and level: sampled (not behind the camera)
+};
 
 } // namespace ptzmr::tracking_internal

@@ -173,6 +173,45 @@ TEST(PatchAligner, GainAndOffsetOfTheFrame) {
   ExpectRecovered(Align(anchor, frame, zoom, zoom, o), 0.03, 0.005);
 }
 
+// Templates sampled once serve a later frame whose homography differs by a translation (the template
+// of p, A(H^-1(H(p) + u)), does not change), and give what AlignPatches gives; Drift sees the difference.
+TEST(PatchAligner, KeptTemplatesServeALaterFrame) {
+  const Texture f(8);
+  const cv::Matx33d built = Similarity(1.05, 0.5), later = Similarity(1.0, 0.0, 4.3, -2.1) * built;
+  const cv::Mat anchor = Render(f, cv::Matx33d::eye()), frame = Render(f, later.inv());
+  const PatchAlignOptions o = Defaults();
+  std::vector<cv::Mat> anchor_pyramid, frame_pyramid;
+  cv::buildOpticalFlowPyramid(anchor, anchor_pyramid, cv::Size(o.window_px, o.window_px), o.levels - 1, true);
+  cv::buildOpticalFlowPyramid(frame, frame_pyramid, cv::Size(o.window_px, o.window_px), o.levels - 1, false);
+  std::vector<cv::Point2f> anchor_px, start_px;
+  std::vector<cv::Point2d> truth;
+  for (double y = 50; y < kHeight - 50; y += 30)
+    for (double x = 50; x < kWidth - 50; x += 30) {
+      const cv::Point2d t = Apply(later, cv::Point2d(x + 0.21, y + 0.77));
+      anchor_px.emplace_back(static_cast<float>(x + 0.21), static_cast<float>(y + 0.77));
+      start_px.emplace_back(static_cast<float>(t.x + 2.0), static_cast<float>(t.y - 2.2));
+      truth.push_back(t);
+    }
+  PatchTemplates templates;
+  templates.Build(anchor_pyramid, anchor_px, built, o);
+  EXPECT_LT(templates.Drift(later), 1e-6);
+  // Another zoom: the window corner (15, 15) px from the centre samples 15√2 (1/1.05 − 1/1.055) px away.
+  EXPECT_NEAR(templates.Drift(Similarity(1.055, 0.5)), 15.0 * std::sqrt(2.0) * (1 / 1.05 - 1 / 1.055), 1e-6);
+  std::vector<PatchAlignResult> kept, direct;
+  templates.Align(start_px, frame_pyramid, &kept);
+  AlignPatches(anchor_pyramid, anchor_px, later, start_px, frame_pyramid, o, &direct);
+  ASSERT_EQ(kept.size(), truth.size());
+  ASSERT_EQ(direct.size(), truth.size());
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    ASSERT_TRUE(kept[i].ok && direct[i].ok);
+    EXPECT_NEAR(kept[i].position.x, truth[i].x, 0.02);
+    EXPECT_NEAR(kept[i].position.y, truth[i].y, 0.02);
+    EXPECT_NEAR(kept[i].position.x, direct[i].position.x, 1e-3);
+    EXPECT_NEAR(kept[i].position.y, direct[i].position.y, 1e-3);
+  }
+  EXPECT_GT(templates.Bytes(), truth.size() * 4 * 31 * 31 * sizeof(float));
+}
+
 TEST(PatchAligner, FeaturelessPatchesRejected) {
   const Texture f(5);
   const cv::Mat anchor = Render(f, cv::Matx33d::eye(), 1.0, 0.0, true);

@@ -7,9 +7,11 @@
 // of B is off by --prediction-error (pan and tilt, deg; focal by 10x that in %), so the warp goes to the
 // predicted pose and every point starts at its ray's projection there, as in the tracker. Figures: points
 // found (within 2 px of the truth), per-point rms error, coherent error (|mean error vector|, what biases
-// the pose), the pose error of EstimatePtzPose on the followed points, and µs per point: the follow
-// itself, and with the whole-frame warp and its pyramid (the cv columns need them; the aligner does
-// not). Ratios are to cv LK window 15 / 4 levels with the warp, measured in the same run.
+// the pose), the pose error of EstimatePtzPose on the followed points, Gauss–Newton iterations per
+// point, and µs per point: the follow itself ("us/pt") and the preparation that can be kept over frames
+// while the warp holds ("+prep": the whole-frame warp and its pyramid for the cv rows, which the aligner
+// does not need; the template sampling for the kept-templates row). Ratios are to cv LK window 15 /
+// 4 levels with the warp (total), measured in the same run.
 //
 //   ptzmr_patch_align_bench [--panorama PATH] [--points 300] [--repeats 5] [--prediction-error 0.02]
 //                           [--detail]
@@ -177,6 +179,33 @@ Method Aligner(const std::string& name, PatchAlignOptions o) {
           }};
 }
 
+// The templates sampled first (timed as the preparation: the tracker can keep them while the warp
+// holds, as it keeps its warped frame), then aligned.
+Method KeptTemplates(const std::string& name, PatchAlignOptions o) {
+  o.Check();
+  return {name, [o](const Pair& p, std::vector<cv::Point2f>* found, double* iterations) {
+            const cv::Size win(o.window_px, o.window_px);
+            std::vector<cv::Mat> anchor_pyramid, frame_pyramid;
+            cv::buildOpticalFlowPyramid(p.a, anchor_pyramid, win, o.levels - 1, true);
+            cv::buildOpticalFlowPyramid(p.b, frame_pyramid, win, o.levels - 1, false);
+            ptzmr::tracking_internal::PatchTemplates templates;
+            const auto t0 = std::chrono::steady_clock::now();
+            templates.Build(anchor_pyramid, p.anchor_px, p.a_to_predicted, o);
+            const double build_s = Seconds(t0);
+            std::vector<PatchAlignResult> results;
+            const auto t1 = std::chrono::steady_clock::now();
+            templates.Align(p.start_px, frame_pyramid, &results);
+            const double follow_s = Seconds(t1);
+            found->resize(results.size());
+            *iterations = 0.0;
+            for (std::size_t i = 0; i < results.size(); ++i) {
+              (*found)[i] = results[i].ok ? results[i].position : cv::Point2f(NAN, NAN);
+              *iterations += results[i].iterations / static_cast<double>(results.size());
+            }
+            return std::make_pair(1e6 * follow_s, 1e6 * build_s);
+          }};
+}
+
 struct Figures {
   double iterations = 0, found = 0, rms = 0, coherent = 0, coherent_max = 0, pan_err = 0, tilt_err = 0,
          follow_us = 0, warp_us = 0;
@@ -211,6 +240,7 @@ int main(int argc, char** argv) {
     std::vector<Method> methods = {CvLk(15, 4), CvLk(31, 2)};
     PatchAlignOptions o;
     methods.push_back(Aligner("aligner defaults", o)); // 31/2, coarse window 15
+    methods.push_back(KeptTemplates("aligner kept templ.", o));
     const auto variant = [&](const std::string& name, const std::function<void(PatchAlignOptions&)>& change) {
       PatchAlignOptions v = o;
       change(v);
@@ -280,7 +310,7 @@ int main(int argc, char** argv) {
                 "prediction off by %.3f deg); cost = min of %d runs, one thread\n",
                 total[0].cases, std::size(kMotions), kFocalPx, points, prediction_error, repeats);
     std::printf("%-20s %6s %8s %8s %8s %10s %10s %8s %8s %8s | %6s %6s %6s %5s\n", "method", "found",
-                "rms px", "coh px", "coh max", "pan deg", "tilt deg", "us/pt", "+warp", "total", "x rms",
+                "rms px", "coh px", "coh max", "pan deg", "tilt deg", "us/pt", "+prep", "total", "x rms",
                 "x coh", "x cost", "it/pt");
     const Figures& base = total[0];
     for (std::size_t mi = 0; mi < methods.size(); ++mi) {
