@@ -558,6 +558,12 @@ void PrintTable(const BenchOptions& b, const std::vector<Row>& rows, int a_index
                     a.tracked);
       line += text;
     }
+    // The other rows only when they lost frames of this seed.
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      const Accuracy a = Measure(rows[k], truth, offsets[k], si);
+      if (static_cast<int>(k) != 0 && static_cast<int>(k) != a_index && a.tracked < a.frames)
+        line += "; " + rows[k].name + " " + std::to_string(a.tracked) + " tracked";
+    }
     int moving = 0;
     for (std::size_t i = 0; i < truth.moving.size(); ++i)
       moving += truth.moving[i] && truth.seed_index[i] == si ? 1 : 0;
