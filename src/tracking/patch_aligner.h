@@ -40,11 +40,12 @@ namespace ptzmr::tracking_internal {
 
 struct PatchAlignOptions {
   // Defaults from ptzmr_patch_align_bench: window 31 at level 0 (a large window averages the
-  // interpolation and quantisation error of more pixels: a third of cv LK 15's rms and coherent error),
-  // 15 at the coarser level, which only brings the point within reach of level 0 (same accuracy, 2/3
-  // of the cost: the template is most of it).
+  // interpolation and quantisation error of more pixels: a third of cv LK 15's rms and coherent error);
+  // 15 at the coarser levels, which only bring the point within reach of the next (same accuracy, 2/3
+  // of the cost: the template is most of it); 3 levels hold 83 % of the points when the prediction is
+  // 13 px off (2 levels: 53 %) for 1.2x the cost of 2.
   int window_px = 31;         // odd side of the square window at level 0
-  int levels = 2;             // pyramid levels used (1 = full resolution only)
+  int levels = 3;             // pyramid levels used (1 = full resolution only)
   int coarse_window_px = 15;  // the same at the coarser levels (0 = window_px)
   double window_sigma = 0.0;  // Gaussian weight's σ in level pixels; 0 = uniform weights
   int iterations = 20;        // Gauss–Newton iterations per level at most

@@ -4,8 +4,8 @@
 //
 // Per scene (the built-in panorama, a real one) and motion: two 1280 x 720 views A and B are rendered;
 // SIFT in A gives the anchors; their truth in B is the exact reprojection of their rays. The prediction
-// of B is off by --prediction-error (pan and tilt, deg; focal by 10x that in %), so the warp goes to the
-// predicted pose and every point starts at its ray's projection there, as in the tracker. Figures: points
+// of B is off by --prediction-error (pan and tilt, deg) and --prediction-focal-error (%), so the warp goes to
+// the predicted pose and every point starts at its ray's projection there, as in the tracker. Figures: points
 // found (within 2 px of the truth), per-point rms error, coherent error (|mean error vector|, what biases
 // the pose), the pose error of EstimatePtzPose on the followed points, Gauss–Newton iterations per
 // point, and µs per point: the follow itself ("us/pt") and the preparation that can be kept over frames
@@ -14,7 +14,7 @@
 // 4 levels with the warp (total), measured in the same run.
 //
 //   ptzmr_patch_align_bench [--panorama PATH] [--points 300] [--repeats 5] [--prediction-error 0.02]
-//                           [--detail]
+//                           [--prediction-focal-error 0.2] [--detail]
 #include "../../src/tracking/patch_aligner.h"
 #include "ptzmr/estimators/ptz_pose_estimator.h"
 #include "ptzmr/features/sift.h"
@@ -83,13 +83,13 @@ cv::Matx33d Homography(const PtzPose& a, const PtzPose& b, const CameraIntrinsic
 }
 
 Pair MakePair(const cv::Mat& panorama, const Motion& m, const CameraIntrinsics& k, int points,
-              double prediction_error_deg) {
+              double prediction_error_deg, double prediction_focal_error) {
   Pair p;
   p.pose_a = PtzPose::FromDegrees(m.pan_deg, m.tilt_deg, kFocalPx);
   p.pose_b = PtzPose::FromDegrees(m.pan_deg + m.dpan_deg, m.tilt_deg + m.dtilt_deg, kFocalPx * m.zoom);
   p.predicted = PtzPose::FromDegrees(m.pan_deg + m.dpan_deg + prediction_error_deg,
                                      m.tilt_deg + m.dtilt_deg - 0.7 * prediction_error_deg,
-                                     kFocalPx * m.zoom * (1.0 + 0.1 * prediction_error_deg));
+                                     kFocalPx * m.zoom * (1.0 + prediction_focal_error));
   cv::cvtColor(RenderView(panorama, p.pose_a, k), p.a, cv::COLOR_BGR2GRAY);
   cv::cvtColor(RenderView(panorama, p.pose_b, k), p.b, cv::COLOR_BGR2GRAY);
   SiftOptions so;
@@ -218,15 +218,16 @@ int main(int argc, char** argv) {
   CLI::App app{"Patch aligner vs OpenCV LK with a whole-frame warp: accuracy with exact truth, cost"};
   std::string panorama_path = std::string(PTZMR_DEFAULT_SHARED_DATA) + "/panoramas/pannellum-examplepano.jpg";
   int points = 300, repeats = 5;
-  double prediction_error = 0.02;
+  double prediction_error = 0.02, prediction_focal_error_pct = 0.2;
   bool detail = false;
   app.add_option("--panorama", panorama_path, "real equirectangular panorama (the second scene)");
   app.add_option("--points", points, "SIFT anchors per view (at most)")->check(CLI::Range(10, 5000));
   app.add_option("--repeats", repeats, "timing runs per method and case (the fastest counts)")
       ->check(CLI::Range(1, 100));
-  app.add_option("--prediction-error", prediction_error,
-                 "prediction's pan error, deg (tilt -0.7x, focal +10x in %)")
+  app.add_option("--prediction-error", prediction_error, "prediction's pan error, deg (tilt: -0.7x that)")
       ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--prediction-focal-error", prediction_focal_error_pct, "prediction's focal length error, %")
+      ->check(CLI::Range(0.0, 10.0));
   app.add_flag("--detail", detail, "a row per scene, motion and method");
   CLI11_PARSE(app, argc, argv);
   try {
@@ -239,7 +240,7 @@ int main(int argc, char** argv) {
 
     std::vector<Method> methods = {CvLk(15, 4), CvLk(31, 2)};
     PatchAlignOptions o;
-    methods.push_back(Aligner("aligner defaults", o)); // 31/2, coarse window 15
+    methods.push_back(Aligner("aligner defaults", o)); // 31/3, coarse window 15
     methods.push_back(KeptTemplates("aligner kept templ.", o));
     const auto variant = [&](const std::string& name, const std::function<void(PatchAlignOptions&)>& change) {
       PatchAlignOptions v = o;
@@ -249,12 +250,12 @@ int main(int argc, char** argv) {
     variant("aligner 15/3", [](PatchAlignOptions& v) { v.window_px = 15, v.levels = 3; });
     variant("aligner 21/3 c21",
             [](PatchAlignOptions& v) { v.window_px = 21, v.levels = 3, v.coarse_window_px = 0; });
-    variant("aligner 31/2 c31", [](PatchAlignOptions& v) { v.coarse_window_px = 0; });
-    variant("aligner 31/3", [](PatchAlignOptions& v) { v.levels = 3; });
-    variant("aligner 25/2", [](PatchAlignOptions& v) { v.window_px = 25; });
-    variant("aligner 31/2 sigma10", [](PatchAlignOptions& v) { v.window_sigma = 10.0; });
-    variant("aligner 31/2 gain", [](PatchAlignOptions& v) { v.gain_offset = true; });
-    variant("aligner 31/2 eig0.5", [](PatchAlignOptions& v) { v.min_eigenvalue = 0.5; });
+    variant("aligner 31/2 c31", [](PatchAlignOptions& v) { v.levels = 2, v.coarse_window_px = 0; });
+    variant("aligner 31/2", [](PatchAlignOptions& v) { v.levels = 2; });
+    variant("aligner 25/3", [](PatchAlignOptions& v) { v.window_px = 25; });
+    variant("aligner 31/3 sigma10", [](PatchAlignOptions& v) { v.window_sigma = 10.0; });
+    variant("aligner 31/3 gain", [](PatchAlignOptions& v) { v.gain_offset = true; });
+    variant("aligner 31/3 eig0.5", [](PatchAlignOptions& v) { v.min_eigenvalue = 0.5; });
 
     std::vector<Figures> total(methods.size());
     if (detail)
@@ -262,7 +263,7 @@ int main(int argc, char** argv) {
                   "rms px", "coh px", "pan deg", "tilt deg", "us/pt");
     for (const auto& [scene_name, panorama] : scenes)
       for (const Motion& m : kMotions) {
-        const Pair p = MakePair(panorama, m, k, points, prediction_error);
+        const Pair p = MakePair(panorama, m, k, points, prediction_error, 0.01 * prediction_focal_error_pct);
         const double n = static_cast<double>(p.anchor_px.size());
         for (std::size_t mi = 0; mi < methods.size(); ++mi) {
           std::vector<cv::Point2f> found;
@@ -307,8 +308,9 @@ int main(int argc, char** argv) {
         }
       }
     std::printf("\nMeans over %d cases (2 scenes x %zu motions, 1280x720, f %.0f px, up to %d SIFT anchors, "
-                "prediction off by %.3f deg); cost = min of %d runs, one thread\n",
-                total[0].cases, std::size(kMotions), kFocalPx, points, prediction_error, repeats);
+                "prediction off by %.3f deg, focal %.2f %%); cost = min of %d runs, one thread\n",
+                total[0].cases, std::size(kMotions), kFocalPx, points, prediction_error,
+                prediction_focal_error_pct, repeats);
     std::printf("%-20s %6s %8s %8s %8s %10s %10s %8s %8s %8s | %6s %6s %6s %5s\n", "method", "found",
                 "rms px", "coh px", "coh max", "pan deg", "tilt deg", "us/pt", "+prep", "total", "x rms",
                 "x coh", "x cost", "it/pt");
