@@ -212,6 +212,53 @@ struct Figures {
   int cases = 0;
 };
 
+// rms and coherent error of the found points (within 2 px of the truth).
+std::pair<double, double> Errors(const std::vector<PatchAlignResult>& results, const Pair& p) {
+  double sx = 0, sy = 0, s2 = 0, n = 0;
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const double dx = static_cast<double>(results[i].position.x - p.truth_px[i].x);
+    const double dy = static_cast<double>(results[i].position.y - p.truth_px[i].y);
+    if (!results[i].ok || !(std::hypot(dx, dy) <= 2.0))
+      continue;
+    sx += dx, sy += dy, s2 += dx * dx + dy * dy, ++n;
+  }
+  return {std::sqrt(s2 / n), std::hypot(sx / n, sy / n)};
+}
+
+// Templates kept from one predicted pose and aligned into frames further on (pan +0.1 deg, tilt +0.03
+// deg, focal +0.2 % per step), against templates sampled for each frame: what Drift is worth in error.
+void ReuseTable(const std::vector<std::pair<std::string, cv::Mat>>& scenes, const CameraIntrinsics& k,
+                int points, double prediction_error, double prediction_focal_error) {
+  std::printf("\nKept templates (sampled for step 0) vs sampled per frame (defaults; per step pan +0.1 deg, "
+              "tilt +0.03 deg, focal +0.2 %%)\n%-8s %5s %9s | %10s %10s | %10s %10s\n",
+              "scene", "step", "drift px", "rms kept", "rms fresh", "coh kept", "coh fresh");
+  const PatchAlignOptions o;
+  for (const auto& [scene_name, panorama] : scenes) {
+    cv::Matx33d built;
+    for (const int step : {0, 1, 2, 4, 8}) {
+      const Motion m{"reuse", 10.0, -8.0, 0.3 + 0.1 * step, 0.03 * step, 1.0 + 0.002 * step};
+      const Pair p = MakePair(panorama, m, k, points, prediction_error, prediction_focal_error);
+      if (step == 0)
+        built = p.a_to_predicted;
+      std::vector<cv::Mat> anchor_pyramid, frame_pyramid;
+      cv::buildOpticalFlowPyramid(p.a, anchor_pyramid, cv::Size(o.window_px, o.window_px), o.levels - 1,
+                                  true);
+      cv::buildOpticalFlowPyramid(p.b, frame_pyramid, cv::Size(o.window_px, o.window_px), o.levels - 1,
+                                  false);
+      ptzmr::tracking_internal::PatchTemplates kept;
+      kept.Build(anchor_pyramid, p.anchor_px, built, o);
+      std::vector<PatchAlignResult> kept_results, fresh_results;
+      kept.Align(p.start_px, frame_pyramid, &kept_results);
+      AlignPatches(anchor_pyramid, p.anchor_px, p.a_to_predicted, p.start_px, frame_pyramid, o,
+                   &fresh_results);
+      const auto [kept_rms, kept_coh] = Errors(kept_results, p);
+      const auto [fresh_rms, fresh_coh] = Errors(fresh_results, p);
+      std::printf("%-8s %5d %9.4f | %10.4f %10.4f | %10.4f %10.4f\n", scene_name.c_str(), step,
+                  kept.Drift(p.a_to_predicted), kept_rms, fresh_rms, kept_coh, fresh_coh);
+    }
+  }
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
@@ -325,6 +372,7 @@ int main(int argc, char** argv) {
           t.pan_err / c, t.tilt_err / c, t.follow_us / c, t.warp_us / c, cost, t.rms / base.rms,
           t.coherent / base.coherent, cost / base_cost, t.iterations / c);
     }
+    ReuseTable(scenes, k, points, prediction_error, 0.01 * prediction_focal_error_pct);
   } catch (const Error& e) {
     std::fprintf(stderr, "ptzmr_patch_align_bench: %s\n", e.what());
     return 1;
