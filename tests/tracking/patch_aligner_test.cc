@@ -240,6 +240,20 @@ TEST(PatchAligner, MismatchedInputsGiveNoPoint) {
                &results);
   ASSERT_EQ(results.size(), 2u);
   EXPECT_FALSE(results[0].ok || results[1].ok);
+  // Enough levels: a textured point is found; a NaN start, a point whose window leaves the frame, a
+  // singular or a behind-the-camera homography are not (and nothing throws).
+  cv::buildOpticalFlowPyramid(image, pyramid, cv::Size(31, 31), Defaults().levels - 1, false);
+  AlignPatches(pyramid, {{150, 120}, {150, 120}, {150, 120}}, cv::Matx33d::eye(),
+               {{151, 121}, {NAN, 120}, {-40, 120}}, pyramid, Defaults(), &results);
+  ASSERT_EQ(results.size(), 3u);
+  EXPECT_TRUE(results[0].ok);
+  EXPECT_NEAR(results[0].position.x, 150.0, 0.02);
+  EXPECT_FALSE(results[1].ok || results[2].ok);
+  AlignPatches(pyramid, {{150, 120}}, cv::Matx33d::zeros(), {{151, 121}}, pyramid, Defaults(), &results);
+  EXPECT_FALSE(results[0].ok);
+  const cv::Matx33d behind(1, 0, 0, 0, 1, 0, 0, 0, -1); // w < 0: behind the anchor camera
+  AlignPatches(pyramid, {{150, 120}}, behind, {{151, 121}}, pyramid, Defaults(), &results);
+  EXPECT_FALSE(results[0].ok);
 }
 
 TEST(PatchAligner, CheckRefusesBadOptions) {
