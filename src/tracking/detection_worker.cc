@@ -44,10 +44,9 @@ void MatchVisible(const KeyRayMap& map, const FeatureSet& features, const PtzPos
   const cv::Mat train = map.DescriptorsFloat(*visible);
   for (const Match& m : MatchGated(features, train, *predicted_px, gated)) {
     const int id = (*visible)[static_cast<std::size_t>(m.train)];
-    out->pixels.push_back(features.Pixel(static_cast<std::size_t>(m.query)));
-    out->strength.push_back(std::abs(features.keypoints[static_cast<std::size_t>(m.query)].response));
-    out->rays.push_back(map[static_cast<std::size_t>(id)].ray_in_mount.cast<double>());
-    out->ids.push_back(id);
+    const std::size_t q = static_cast<std::size_t>(m.query);
+    out->Append(features.Pixel(q), map[static_cast<std::size_t>(id)].ray_in_mount.cast<double>(), id,
+                std::abs(features.keypoints[q].response));
   }
 }
 
@@ -74,10 +73,9 @@ void MatchGlobal(const KeyRayMap& map, const VocabularyIndex& index, const Featu
   if (features.empty() || map.empty())
     return;
   for (const Match& m : index.Query(features.descriptors)) {
-    out->pixels.push_back(features.Pixel(static_cast<std::size_t>(m.query)));
-    out->strength.push_back(std::abs(features.keypoints[static_cast<std::size_t>(m.query)].response));
-    out->rays.push_back(map[static_cast<std::size_t>(m.train)].ray_in_mount.cast<double>());
-    out->ids.push_back(m.train);
+    const std::size_t q = static_cast<std::size_t>(m.query);
+    out->Append(features.Pixel(q), map[static_cast<std::size_t>(m.train)].ray_in_mount.cast<double>(),
+                m.train, std::abs(features.keypoints[q].response));
   }
 }
 
@@ -186,12 +184,8 @@ DetectionResult DetectionWorker::Detect(const DetectionJob& job) {
   std::sort(matched_ids.begin(), matched_ids.end());
   const Correspondences& f = job.followed;
   for (std::size_t i = 0; i < f.size(); ++i) {
-    if (std::binary_search(matched_ids.begin(), matched_ids.end(), f.ids[i]))
-      continue;
-    r.inliers.pixels.push_back(f.pixels[i]);
-    r.inliers.rays.push_back(f.rays[i]);
-    r.inliers.ids.push_back(f.ids[i]);
-    r.inliers.strength.push_back(i < f.strength.size() ? f.strength[i] : 0.0f);
+    if (!std::binary_search(matched_ids.begin(), matched_ids.end(), f.ids[i]))
+      r.inliers.Append(f.pixels[i], f.rays[i], f.ids[i], f.Strength(i));
   }
   if (static_cast<int>(r.inliers.size()) >= options_.min_inliers) {
     const PtzPoseEstimateReport e = EstimatePtzPose(r.inliers.pixels, r.inliers.rays, job.intrinsics,

@@ -17,7 +17,8 @@
 
 namespace ptzmr::tracking_internal {
 
-// Correspondences of one frame: pixel i sees key-ray ids[i]; strength = |SIFT response|.
+// Correspondences of one frame: pixel i sees key-ray ids[i]; strength = |SIFT response| (missing counts
+// as 0).
 struct Correspondences {
   std::vector<Eigen::Vector2d> pixels;
   std::vector<Eigen::Vector3d> rays;
@@ -30,15 +31,20 @@ struct Correspondences {
     strength.clear();
   }
   std::size_t size() const { return pixels.size(); }
-  // The entries at `order` (indices into this), in that order; a missing strength counts as 0.
+  float Strength(std::size_t i) const { return i < strength.size() ? strength[i] : 0.0f; }
+  void Append(const Eigen::Vector2d& pixel, const Eigen::Vector3d& ray, int id, float s) {
+    strength.resize(pixels.size(), 0.0f); // keep the optional column aligned before appending to it
+    pixels.push_back(pixel);
+    rays.push_back(ray);
+    ids.push_back(id);
+    strength.push_back(s);
+  }
+  // The entries at `order` (indices into this), in that order.
   Correspondences Subset(const std::vector<int>& order) const {
     Correspondences kept;
     for (int i : order) {
       const std::size_t k = static_cast<std::size_t>(i);
-      kept.pixels.push_back(pixels[k]);
-      kept.rays.push_back(rays[k]);
-      kept.ids.push_back(ids[k]);
-      kept.strength.push_back(k < strength.size() ? strength[k] : 0.0f);
+      kept.Append(pixels[k], rays[k], ids[k], Strength(k));
     }
     return kept;
   }

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <numeric>
 
 namespace ptzmr::tracking_internal {
 
@@ -420,16 +421,29 @@ bool PatchTemplates::SampleLevel(std::size_t k, int l, PatchAlignWorkspace* ws) 
 void PatchTemplates::Align(const std::vector<cv::Point2f>& start_px,
                            const std::vector<cv::Mat>& frame_pyramid,
                            std::vector<PatchAlignResult>* results) const {
-  results->assign(anchor_px_.size(), PatchAlignResult{});
-  if (!valid_ || start_px.size() != anchor_px_.size() || PyramidLevels(frame_pyramid) < options_.levels ||
+  std::vector<int> all(anchor_px_.size());
+  std::iota(all.begin(), all.end(), 0);
+  Align(all, start_px, frame_pyramid, results);
+}
+
+void PatchTemplates::Align(const std::vector<int>& which, const std::vector<cv::Point2f>& start_px,
+                           const std::vector<cv::Mat>& frame_pyramid,
+                           std::vector<PatchAlignResult>* results) const {
+  results->assign(which.size(), PatchAlignResult{});
+  if (!valid_ || start_px.size() != which.size() || PyramidLevels(frame_pyramid) < options_.levels ||
       frame_pyramid[0].type() != CV_8UC1)
     return;
+  for (const int k : which) {
+    if (k < 0 || static_cast<std::size_t>(k) >= anchor_px_.size())
+      return;
+  }
   Workspace fine, coarse;
   fine.Init(options_, options_.window_px);
   coarse.Init(options_, options_.coarse_window_px > 0 ? options_.coarse_window_px : options_.window_px);
   std::vector<float> residual(std::max(fine.templ.size(), coarse.templ.size()));
   const std::size_t levels = static_cast<std::size_t>(options_.levels);
-  for (std::size_t k = 0; k < anchor_px_.size(); ++k) {
+  for (std::size_t j = 0; j < which.size(); ++j) {
+    const std::size_t k = static_cast<std::size_t>(which[j]);
     const auto sample = [&](int l, Workspace* ws) {
       if (store_.empty())
         return SampleLevel(k, l, ws); // built without keeping: sample now
@@ -446,7 +460,7 @@ void PatchTemplates::Align(const std::vector<cv::Point2f>& start_px,
       }
       return true;
     };
-    (*results)[k] = AlignPoint(sample, start_px[k], frame_pyramid, options_, &fine, &coarse, &residual);
+    (*results)[j] = AlignPoint(sample, start_px[j], frame_pyramid, options_, &fine, &coarse, &residual);
   }
 }
 

@@ -90,6 +90,10 @@ public:
   // As AlignPatches, for the anchors of Build, start_px in their order.
   void Align(const std::vector<cv::Point2f>& start_px, const std::vector<cv::Mat>& frame_pyramid,
              std::vector<PatchAlignResult>* results) const;
+  // The same for the anchors at indices `which` only (into Build's anchors); start_px and *results in
+  // the order of `which` (an index out of range: all not ok).
+  void Align(const std::vector<int>& which, const std::vector<cv::Point2f>& start_px,
+             const std::vector<cv::Mat>& frame_pyramid, std::vector<PatchAlignResult>* results) const;
   // How far the template pixels' sources move if anchor_to_frame replaced the homography of Build,
   // translation aside: the largest shift of a window corner's source over the anchors, anchor
   // pixels (infinite when unusable). Rebuild above a few hundredths of a pixel.

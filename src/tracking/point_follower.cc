@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -26,7 +27,17 @@ void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::ve
                               options.klt_levels, with_derivatives);
 }
 
+PointFollower::PointFollower(const KeyRayMap& map, const TrackerOptions& options)
+    : map_(map), options_(options) {
+  align_options_.window_px = std::max(options.klt_patch_window_px, 3);
+  align_options_.levels = std::min(options.klt_levels + 1, 3);
+  // Frames of a live camera change exposure (the end-to-end sequence drifts in gain): a gain and offset
+  // per point (end_to_end_test: pan p95 0.0023 deg with, 0.0029 without; the bench, same either way).
+  align_options_.gain_offset = true;
+}
+
 void PointFollower::Reset() {
+  templates_built_ = false;
   prev_pyramid_.clear();
   anchor_px_.clear();
   anchor_ids_.clear();
@@ -60,6 +71,7 @@ void PointFollower::SetAnchors(cv::Mat gray, std::vector<cv::Mat> pyramid, const
   anchor_pyramid_ = std::move(pyramid);
   anchor_pose_ = pose;
   warped_valid_ = false;
+  templates_built_ = false;
   anchor_px_.clear();
   for (const Eigen::Vector2d& p : inliers.pixels)
     anchor_px_.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
@@ -163,13 +175,18 @@ void PointFollower::Follow(const std::optional<PtzPose>& prediction, const Camer
       anchor_strength_.clear();
     }
   }
-  if (!anchor_px_.empty()) {
+  if (!anchor_px_.empty() && options_.klt_patch_window_px > 0) {
+    AlignAnchors(prediction, intrinsics, out);
+  } else if (!anchor_px_.empty()) {
     const std::vector<cv::Mat>* warped = WarpedAnchors(prediction, intrinsics);
     const std::vector<cv::Mat>& from = warped != nullptr ? *warped : anchor_pyramid_;
     from_px_.resize(anchor_px_.size());
     for (std::size_t i = 0; i < anchor_px_.size(); ++i)
       from_px_[i] = warped != nullptr ? Apply(warp_, anchor_px_[i]) : anchor_px_[i];
     FollowKlt(from, from_px_, anchor_ids_, anchor_strength_, prediction, intrinsics, out, &kept_);
+  }
+  if (!anchor_px_.empty()) {
+    // Anchors that failed are dropped for good.
     std::size_t n = 0;
     for (std::size_t i = 0; i < anchor_px_.size(); ++i) {
       if (!kept_[i])
@@ -177,11 +194,15 @@ void PointFollower::Follow(const std::optional<PtzPose>& prediction, const Camer
       anchor_found_.push_back(anchor_ids_[i]);
       anchor_px_[n] = anchor_px_[i];
       anchor_strength_[n] = anchor_strength_[i];
+      if (!anchor_slot_.empty())
+        anchor_slot_[n] = anchor_slot_[i];
       anchor_ids_[n++] = anchor_ids_[i];
     }
     anchor_px_.resize(n);
     anchor_ids_.resize(n);
     anchor_strength_.resize(n);
+    if (!anchor_slot_.empty())
+      anchor_slot_.resize(n);
   }
   // Frame to frame only for the points the anchors did not give, and only while the anchors are few.
   std::sort(anchor_found_.begin(), anchor_found_.end());
@@ -199,6 +220,52 @@ void PointFollower::Follow(const std::optional<PtzPose>& prediction, const Camer
   FollowKlt(prev_pyramid_, chain_px_, chain_ids_, chain_strength_, prediction, intrinsics, out, &kept_);
 }
 
+void PointFollower::StartPositions(const std::vector<int>& ids, const std::vector<cv::Point2f>& fallback,
+                                   const std::optional<PtzPose>& prediction,
+                                   const CameraIntrinsics& intrinsics,
+                                   std::vector<cv::Point2f>* starts) const {
+  starts->assign(fallback.begin(), fallback.end());
+  if (!prediction)
+    return;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const Projection p = ProjectRayInMount(map_[static_cast<std::size_t>(ids[i])].ray_in_mount.cast<double>(),
+                                           *prediction, intrinsics);
+    if (p.in_front && std::isfinite(p.pixel.x()) && std::isfinite(p.pixel.y()))
+      (*starts)[i] = cv::Point2f(static_cast<float>(p.pixel.x()), static_cast<float>(p.pixel.y()));
+  }
+}
+
+void PointFollower::AlignAnchors(const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
+                                 Correspondences* out) {
+  kept_.assign(anchor_px_.size(), 0);
+  if (pyramid_.empty() || anchor_pyramid_.empty())
+    return;
+  const cv::Matx33d h =
+      prediction ? AnchorToFrame(anchor_pose_, *prediction, intrinsics) : cv::Matx33d::eye();
+  if (h(2, 2) == 0.0)
+    return; // the prediction looks away from the anchors' frame
+  if (!templates_built_ || templates_.Drift(h) > options_.klt_template_drift_px) {
+    templates_.Build(anchor_pyramid_, anchor_px_, h, align_options_, true);
+    anchor_slot_.resize(anchor_px_.size());
+    std::iota(anchor_slot_.begin(), anchor_slot_.end(), 0);
+    templates_built_ = true;
+  }
+  from_px_.resize(anchor_px_.size());
+  for (std::size_t i = 0; i < anchor_px_.size(); ++i)
+    from_px_[i] = Apply(h, anchor_px_[i]);
+  StartPositions(anchor_ids_, from_px_, prediction, intrinsics, &next_);
+  templates_.Align(anchor_slot_, next_, pyramid_, &aligned_);
+  for (std::size_t i = 0; i < anchor_px_.size(); ++i) {
+    const PatchAlignResult& a = aligned_[i];
+    const Eigen::Vector2d p(a.position.x, a.position.y);
+    if (!a.ok || !intrinsics.Contains(p))
+      continue;
+    kept_[i] = 1;
+    out->Append(p, map_[static_cast<std::size_t>(anchor_ids_[i])].ray_in_mount.cast<double>(), anchor_ids_[i],
+                anchor_strength_[i]);
+  }
+}
+
 void PointFollower::FollowKlt(const std::vector<cv::Mat>& from_pyramid,
                               const std::vector<cv::Point2f>& from_px, const std::vector<int>& ids,
                               const std::vector<float>& strength, const std::optional<PtzPose>& prediction,
@@ -207,15 +274,7 @@ void PointFollower::FollowKlt(const std::vector<cv::Mat>& from_pyramid,
   kept_mask->assign(from_px.size(), 0);
   if (from_pyramid.empty() || from_px.empty() || pyramid_.empty())
     return;
-  next_.assign(from_px.begin(), from_px.end());
-  if (prediction) {
-    for (std::size_t i = 0; i < from_px.size(); ++i) {
-      const Projection p = ProjectRayInMount(
-          map_[static_cast<std::size_t>(ids[i])].ray_in_mount.cast<double>(), *prediction, intrinsics);
-      if (p.in_front && std::isfinite(p.pixel.x()) && std::isfinite(p.pixel.y()))
-        next_[i] = cv::Point2f(static_cast<float>(p.pixel.x()), static_cast<float>(p.pixel.y()));
-    }
-  }
+  StartPositions(ids, from_px, prediction, intrinsics, &next_);
   const cv::Size window(options_.klt_window_px, options_.klt_window_px);
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.klt_iterations,
                                   0.01);
@@ -243,16 +302,14 @@ void PointFollower::FollowKlt(const std::vector<cv::Mat>& from_pyramid,
     if (!intrinsics.Contains(p))
       continue;
     (*kept_mask)[i] = 1;
-    out->pixels.push_back(p);
-    out->rays.push_back(map_[static_cast<std::size_t>(ids[i])].ray_in_mount.cast<double>());
-    out->ids.push_back(ids[i]);
-    out->strength.push_back(strength[i]);
+    out->Append(p, map_[static_cast<std::size_t>(ids[i])].ray_in_mount.cast<double>(), ids[i], strength[i]);
   }
 }
 
 std::size_t PointFollower::FrameBufferBytes() const {
-  return PyramidBytes(pyramid_) + PyramidBytes(prev_pyramid_) + PyramidBytes(anchor_pyramid_) +
-         PyramidBytes(warped_pyramid_) + MatBytes(anchor_gray_) + MatBytes(warped_gray_);
+  return templates_.Bytes() + PyramidBytes(pyramid_) + PyramidBytes(prev_pyramid_) +
+         PyramidBytes(anchor_pyramid_) + PyramidBytes(warped_pyramid_) + MatBytes(anchor_gray_) +
+         MatBytes(warped_gray_);
 }
 
 std::size_t PointFollower::OtherBytes() const {

@@ -1,18 +1,26 @@
-// Tracker internals: following features with pyramidal Lucas–Kanade (Bouguet 2000) between detections.
+// Tracker internals: following features between detections with Lucas–Kanade.
 //
 // Two sources of followed points, each keeping its key-ray:
 //  - the anchor set: the inliers of the last detection (SIFT on the detection thread, or a SIFT frame on
 //    the tracker's thread), followed from THEIR OWN frame straight into each later frame, so they do
-//    not drift (no frame-to-frame chain). LK follows translation only, so when the view has zoomed or
-//    turned since the anchors' frame, that frame is first warped to the predicted pose by the
-//    homography of a rotating and zooming camera, x' ~ K' R'^T R K^-1 x (Hartley & Zisserman, Sec. 8.4);
-//    the motion LK must then find is the prediction's error, a near translation;
+//    not drift (no frame-to-frame chain). The view may have zoomed or turned since the anchors' frame:
+//    by default (klt_patch_window_px > 0) each anchor's template is sampled from that frame through the
+//    homography of a rotating and zooming camera to the predicted pose, x' ~ K' R'^T R K^-1 x (Hartley &
+//    Zisserman, Sec. 8.4), and aligned by inverse compositional LK with a gain and offset
+//    (patch_aligner.h; the templates kept until the homography drifts by klt_template_drift_px).
+//    Otherwise the whole anchor frame is warped to the predicted pose and cv::calcOpticalFlowPyrLK
+//    (Bouguet 2000) follows from it. Either way the motion left to find is the prediction's error, a
+//    near translation. The aligner's window of 31 px at full resolution has a third of cv LK 15's
+//    per-point error on rendered pairs (ptzmr_patch_align_bench) and brings the tracker's p95 near
+//    per-frame SIFT's (ptzmr_tracker_bench);
 //  - the chain: the previous frame's inliers that the anchors did not give (anchors lost on the way, an
-//    older anchor set's points), followed frame to frame.
-// Each point is started at its key-ray's projection at the predicted pose and forward–backward checked.
+//    older anchor set's points), followed frame to frame with cv::calcOpticalFlowPyrLK.
+// Each point is started at its key-ray's projection at the predicted pose (forward–backward checked
+// with klt_forward_backward, cv LK only).
 #pragma once
 
 #include "detection_worker.h"
+#include "patch_aligner.h"
 
 #include <opencv2/core.hpp>
 #include <optional>
@@ -27,7 +35,7 @@ void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::ve
 
 class PointFollower {
 public:
-  PointFollower(const KeyRayMap& map, const TrackerOptions& options) : map_(map), options_(options) {}
+  PointFollower(const KeyRayMap& map, const TrackerOptions& options);
 
   // Forgets every followed point and pyramid (a gap in time, a bad frame, a new frame size).
   void Reset();
@@ -64,6 +72,15 @@ private:
                  const std::vector<int>& ids, const std::vector<float>& strength,
                  const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
                  Correspondences* out, std::vector<char>* kept_mask);
+  // Anchors followed by the patch aligner (patch_aligner.h; klt_patch_window_px > 0): their templates
+  // sampled through the anchor-to-prediction homography, again when it drifts by klt_template_drift_px.
+  void AlignAnchors(const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
+                    Correspondences* out);
+  // Where each of `ids` is started in the current frame: its key-ray projected at the prediction, else
+  // `fallback` (the point's own position), into *starts.
+  void StartPositions(const std::vector<int>& ids, const std::vector<cv::Point2f>& fallback,
+                      const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
+                      std::vector<cv::Point2f>* starts) const;
   // The anchor pyramid warped to the predicted pose (cached while the warp's linear part stays within
   // 1 %); nullptr when the anchor frame serves as it is.
   const std::vector<cv::Mat>* WarpedAnchors(const std::optional<PtzPose>& prediction,
@@ -82,6 +99,11 @@ private:
   std::vector<cv::Point2f> anchor_px_;
   std::vector<int> anchor_ids_;
   std::vector<float> anchor_strength_; // |SIFT response| of the detection (to keep the strongest)
+  PatchAlignOptions align_options_;
+  PatchTemplates templates_;
+  bool templates_built_ = false;
+  std::vector<int> anchor_slot_; // each anchor's index in templates_
+  std::vector<PatchAlignResult> aligned_;
   // Chain: the previous frame's inliers.
   std::vector<cv::Point2f> track_px_;
   std::vector<int> track_ids_;

@@ -58,6 +58,9 @@ struct Tracker::Impl {
   long long last_full_detection = -1000000;     // ... of the last full-frame one
   // The followed points' empty margins at their best since the last detection (detection_plan.h).
   tracking_internal::Margins coverage;
+  // New anchors: the next frame's followed points set `coverage` afresh (the anchors the follower
+  // cannot follow, featureless to the patch aligner, do not count as covering their part of the frame).
+  bool coverage_from_next = true;
   int rest_frames = 0;           // tracked frames in a row without motion
   bool moved_since_full = false; // the camera moved since the last full-frame detection
 
@@ -184,7 +187,7 @@ struct Tracker::Impl {
       return;
     tracking_internal::DetectionResult r = worker->Take();
     if (r.ok && r.gray.size() == frame_size) {
-      coverage = tracking_internal::PointMargins(r.inliers.pixels, frame_size);
+      coverage_from_next = true;
       follower.SetAnchors(std::move(r.gray), std::move(r.pyramid), r.inliers, r.pose);
     }
   }
@@ -204,7 +207,8 @@ struct Tracker::Impl {
     if (!worker)
       return; // detections are SIFT frames on this thread: none of this state is read
     const tracking_internal::Margins now = tracking_internal::PointMargins(current.pixels, frame_size);
-    coverage = tracking_internal::Min(coverage, now);
+    coverage = coverage_from_next ? now : tracking_internal::Min(coverage, now);
+    coverage_from_next = false;
     // At rest: the image moved less than kRestPx since the last tracked frame.
     constexpr double kRestPx = 0.2;
     const bool at_rest = last && std::abs(pose.pan_rad - last->pose.pan_rad) * pose.focal_px < kRestPx &&
@@ -285,7 +289,7 @@ struct Tracker::Impl {
     detection_focal_px = s.pose.focal_px;
     last_full_detection = frame_number;
     moved_since_full = false;
-    coverage = tracking_internal::PointMargins(current.pixels, frame_size);
+    coverage_from_next = true;
     if (options.use_klt) {
       follower.SetAnchorsFromCurrent(gray, current, s.pose);
       follower.EndFrame(true);

@@ -131,6 +131,19 @@ TEST(Tracker, MeetsTheAccuracyTargetsWithKltBetweenSiftFrames) {
   ExpectIssueTargets(Evaluate(results, s.truth));
 }
 
+// The other way to follow anchors (klt_patch_window_px = 0): cv::calcOpticalFlowPyrLK on the anchor frame
+// warped to the predicted pose meets the targets too.
+TEST(Tracker, MeetsTheAccuracyTargetsWithCvLkOnTheWarpedAnchorFrame) {
+  const Scene& s = GetScene();
+  TrackerOptions options;
+  options.klt_patch_window_px = 0;
+  Tracker tracker(s.map, s.camera, options);
+  std::vector<TrackerFrameResult> results;
+  for (std::size_t i = 0; i < s.frames.size(); ++i)
+    results.push_back(tracker.Track(s.frames[i], static_cast<double>(i) / kFps));
+  ExpectIssueTargets(Evaluate(results, s.truth));
+}
+
 // With the detection thread, a file gives the same poses on every run (detections are used at a fixed
 // frame, however long they take), and the thread does the SIFT work: no SIFT frame on the tracker's
 // thread in the steady state.

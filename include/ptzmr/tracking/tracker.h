@@ -5,13 +5,12 @@
 //  1. predict the pose: the motion model from the commands (motion_model.h) anchored at the last
 //     tracked pose; without commands, constant velocity from the last two tracked poses;
 //  2. KLT frames (the fast path): the last detection's inliers (the anchor set), each carrying its
-//     key-ray, are followed with pyramidal Lucas–Kanade from THEIR OWN frame straight into this one
-//     (no frame-to-frame chain, so no drift; once the view has zoomed or turned, the anchor frame is
-//     first warped to the predicted pose by the rotation-and-zoom homography, as LK follows
-//     translation only); while the anchors are few, the previous frame's other inliers frame to frame
-//     (point_follower.h). Each is started at its key-ray's projection at the predicted pose. The pose
-//     is solved from these pixel ↔ key-ray pairs, i.e. against the map every frame, so it cannot
-//     drift far;
+//     key-ray, are followed with Lucas–Kanade from THEIR OWN frame straight into this one (no
+//     frame-to-frame chain, so no drift; each anchor's template is sampled through the rotation-and-zoom
+//     homography to the predicted pose, as LK follows translation only: patch_aligner.h); while the
+//     anchors are few, the previous frame's other inliers frame to frame (point_follower.h). Each is started
+//     at its key-ray's projection at the predicted pose. The pose is solved from these pixel ↔ key-ray pairs,
+//     i.e. against the map every frame, so it cannot drift far;
 //  3. detections: SIFT, key-rays visible from the frame's pose plus a margin, spatially gated
 //     ratio-test matching, RANSAC. When needed (src/tracking/detection_plan.h): on the whole frame
 //     when the followed points thin out, after a zoom of klt_max_scale_change, when the camera comes
@@ -76,16 +75,23 @@ struct TrackerOptions {
   // --forward-backward 1 measures it).
   bool klt_forward_backward = false;
   double klt_max_fb_error_px = 0.5;
-  // LK follows translation only: across a zoom or turn the anchor frame is warped to the predicted
-  // pose (point_follower.h). A detection is asked of the detection thread once the focal length has
-  // changed by klt_max_scale_change (|ln f ratio|) since the anchors' frame; anchors go beyond
-  // klt_max_anchor_scale.
+  // LK follows translation only: across a zoom or turn the anchors' templates (or their frame) are
+  // warped to the predicted pose (point_follower.h). A detection is asked of the detection thread once the
+  // focal length has changed by klt_max_scale_change (|ln f ratio|) since the anchors' frame; anchors go
+  // beyond klt_max_anchor_scale.
   double klt_max_scale_change = 0.1;
   double klt_max_anchor_scale = 0.4;
-  // The anchor frame is warped only when the warp's linear part (scale, shear from the rotation, ...)
-  // differs by more than this from identity, or from the last warp: over a 15 px window 1 % moves the
-  // window's edge by 0.07 px, well inside what translation-only LK absorbs.
+  // With klt_patch_window_px = 0, the anchor frame is warped only when the warp's linear part (scale,
+  // shear from the rotation, ...) differs by more than this from identity, or from the last warp: over a
+  // 15 px window 1 % moves the window's edge by 0.07 px, well inside what translation-only LK absorbs.
   double klt_warp_tolerance = 0.01;
+  // Anchors are followed by the patch aligner (src/tracking/patch_aligner.h: inverse compositional LK,
+  // each template sampled from the anchor's frame through the anchor-to-prediction homography, no
+  // whole-frame warp) with this window at full resolution; 0: cv::calcOpticalFlowPyrLK on the warped
+  // frame (klt_window_px, klt_warp_tolerance). The templates are sampled again once the homography has
+  // moved their sources by klt_template_drift_px (translation aside).
+  int klt_patch_window_px = 31;
+  double klt_template_drift_px = 0.1;
   // KLT follows only between frames this close in time: across a longer gap (a stream that stopped
   // and came back, a paused file, frames late under load) the view may have jumped, and LK on a
   // repetitive scene can lock onto a consistent but wrong shift. The next frame is then a SIFT frame
