@@ -200,7 +200,8 @@ DetectionResult DetectionWorker::Detect(const DetectionJob& job) {
     r.inliers.clear();
   else
     cv::buildOpticalFlowPyramid(job.gray, r.pyramid, cv::Size(options_.klt_window_px, options_.klt_window_px),
-                                options_.klt_levels, true);
+                                options_.klt_levels,
+                                options_.klt_patch_window_px == 0); // cv LK's derivatives
   r.seconds = ThreadCpuSeconds() - start;
   return r;
 }

@@ -96,7 +96,8 @@ public:
              const std::vector<cv::Mat>& frame_pyramid, std::vector<PatchAlignResult>* results) const;
   // How far the template pixels' sources move if anchor_to_frame replaced the homography of Build,
   // translation aside: the largest shift of a window corner's source over the anchors, anchor
-  // pixels (infinite when unusable). Rebuild above a few hundredths of a pixel.
+  // pixels (infinite when unusable). Rebuild above about 0.1 px (ptzmr_patch_align_bench's table of kept
+  // templates: up to 0.14 px costs nothing on the real panorama, 0.28 px doubles the rms error).
   double Drift(const cv::Matx33d& anchor_to_frame) const;
   std::size_t size() const { return anchor_px_.size(); }
   std::size_t Bytes() const;

@@ -30,13 +30,14 @@ void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::ve
 PointFollower::PointFollower(const KeyRayMap& map, const TrackerOptions& options)
     : map_(map), options_(options) {
   align_options_.window_px = std::max(options.klt_patch_window_px, 3);
-  align_options_.levels = std::min(options.klt_levels + 1, 3);
+  align_options_.levels = std::min(options.klt_levels + 1, 8); // cv LK's reach on the same pyramid
   // Frames of a live camera change exposure (the end-to-end sequence drifts in gain): a gain and offset
   // per point (end_to_end_test: pan p95 0.0023 deg with, 0.0029 without; the bench, same either way).
   align_options_.gain_offset = true;
 }
 
 void PointFollower::Reset() {
+  templates_ = PatchTemplates{}; // releases the old anchor pyramid it shares
   templates_built_ = false;
   prev_pyramid_.clear();
   anchor_px_.clear();
@@ -83,8 +84,8 @@ void PointFollower::SetAnchors(cv::Mat gray, std::vector<cv::Mat> pyramid, const
 void PointFollower::SetAnchorsFromCurrent(const cv::Mat& gray, const Correspondences& inliers,
                                           const PtzPose& pose) {
   // A pyramid of its own (the current one's buffers are reused by the next frames), with derivatives.
-  std::vector<cv::Mat> pyramid;
-  BuildKltPyramid(gray, options_, &pyramid, true);
+  std::vector<cv::Mat> pyramid; // derivatives only for cv LK (the aligner takes its template's own)
+  BuildKltPyramid(gray, options_, &pyramid, options_.klt_patch_window_px == 0);
   SetAnchors(gray.clone(), std::move(pyramid), inliers, pose);
 }
 
@@ -194,15 +195,15 @@ void PointFollower::Follow(const std::optional<PtzPose>& prediction, const Camer
       anchor_found_.push_back(anchor_ids_[i]);
       anchor_px_[n] = anchor_px_[i];
       anchor_strength_[n] = anchor_strength_[i];
-      if (!anchor_slot_.empty())
+      if (anchor_slot_.size() == anchor_px_.size())
         anchor_slot_[n] = anchor_slot_[i];
       anchor_ids_[n++] = anchor_ids_[i];
     }
+    if (anchor_slot_.size() == anchor_px_.size())
+      anchor_slot_.resize(n);
     anchor_px_.resize(n);
     anchor_ids_.resize(n);
     anchor_strength_.resize(n);
-    if (!anchor_slot_.empty())
-      anchor_slot_.resize(n);
   }
   // Frame to frame only for the points the anchors did not give, and only while the anchors are few.
   std::sort(anchor_found_.begin(), anchor_found_.end());
@@ -240,11 +241,11 @@ void PointFollower::AlignAnchors(const std::optional<PtzPose>& prediction, const
   kept_.assign(anchor_px_.size(), 0);
   if (pyramid_.empty() || anchor_pyramid_.empty())
     return;
-  const cv::Matx33d h =
-      prediction ? AnchorToFrame(anchor_pose_, *prediction, intrinsics) : cv::Matx33d::eye();
+  cv::Matx33d h = prediction ? AnchorToFrame(anchor_pose_, *prediction, intrinsics) : cv::Matx33d::eye();
   if (h(2, 2) == 0.0)
-    return; // the prediction looks away from the anchors' frame
-  if (!templates_built_ || templates_.Drift(h) > options_.klt_template_drift_px) {
+    h = cv::Matx33d::eye(); // the prediction looks away from the anchors' frame: try them as they are
+  if (!templates_built_ || anchor_slot_.size() != anchor_px_.size() ||
+      templates_.Drift(h) > options_.klt_template_drift_px) {
     templates_.Build(anchor_pyramid_, anchor_px_, h, align_options_, true);
     anchor_slot_.resize(anchor_px_.size());
     std::iota(anchor_slot_.begin(), anchor_slot_.end(), 0);

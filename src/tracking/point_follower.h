@@ -66,8 +66,8 @@ public:
   std::size_t OtherBytes() const;
 
 private:
-  // Follows from_px (of from_pyramid; start guesses start_px in the current frame) into the current
-  // pyramid; appends survivors to *out, marks them in kept_mask.
+  // Follows from_px (of from_pyramid; each started at its key-ray's projection at the prediction) into the
+  // current pyramid with cv LK; appends survivors to *out, marks them in kept_mask.
   void FollowKlt(const std::vector<cv::Mat>& from_pyramid, const std::vector<cv::Point2f>& from_px,
                  const std::vector<int>& ids, const std::vector<float>& strength,
                  const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,

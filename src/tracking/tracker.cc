@@ -58,8 +58,8 @@ struct Tracker::Impl {
   long long last_full_detection = -1000000;     // ... of the last full-frame one
   // The followed points' empty margins at their best since the last detection (detection_plan.h).
   tracking_internal::Margins coverage;
-  // New anchors: the next frame's followed points set `coverage` afresh (the anchors the follower
-  // cannot follow, featureless to the patch aligner, do not count as covering their part of the frame).
+  // New anchors: the points first followed from them set `coverage` afresh (anchors the follower cannot
+  // follow, featureless to the patch aligner, do not count as covering their part of the frame).
   bool coverage_from_next = true;
   int rest_frames = 0;           // tracked frames in a row without motion
   bool moved_since_full = false; // the camera moved since the last full-frame detection

@@ -14,8 +14,9 @@ void TrackerOptions::Check() const {
   Require(min_inliers >= 3, "tracker: min inliers must be at least 3");
   Require(min_inlier_ratio >= 0 && min_inlier_ratio <= 1, "tracker: min inlier ratio must be in [0, 1]");
   Require(klt_window_px >= 5 && klt_window_px % 2 == 1, "tracker: KLT window must be odd and >= 5");
-  Require(klt_patch_window_px == 0 || (klt_patch_window_px >= 5 && klt_patch_window_px % 2 == 1),
-          "tracker: the patch aligner's window must be 0 (off) or odd and >= 5");
+  Require(klt_patch_window_px == 0 ||
+              (klt_patch_window_px >= 5 && klt_patch_window_px <= 101 && klt_patch_window_px % 2 == 1),
+          "tracker: the patch aligner's window must be 0 (off) or odd in [5, 101]");
   Require(klt_template_drift_px > 0, "tracker: template drift must be > 0");
   Require(klt_levels >= 0 && klt_levels <= 8, "tracker: KLT levels must be in [0, 8]");
   Require(klt_max_scale_change > 0 && klt_max_anchor_scale >= klt_max_scale_change,

@@ -210,6 +210,23 @@ TEST(PatchAligner, KeptTemplatesServeALaterFrame) {
     EXPECT_NEAR(kept[i].position.y, direct[i].position.y, 1e-3);
   }
   EXPECT_GT(templates.Bytes(), truth.size() * 4 * 31 * 31 * sizeof(float));
+  // A subset, in any order (the tracker drops anchors and keeps the others' templates): the same points.
+  const std::vector<int> which = {5, 0, static_cast<int>(truth.size()) - 1};
+  std::vector<cv::Point2f> some_start;
+  for (int k : which)
+    some_start.push_back(start_px[static_cast<std::size_t>(k)]);
+  std::vector<PatchAlignResult> some;
+  templates.Align(which, some_start, frame_pyramid, &some);
+  ASSERT_EQ(some.size(), which.size());
+  for (std::size_t j = 0; j < which.size(); ++j) {
+    const PatchAlignResult& all = kept[static_cast<std::size_t>(which[j])];
+    ASSERT_TRUE(some[j].ok);
+    EXPECT_EQ(some[j].position.x, all.position.x);
+    EXPECT_EQ(some[j].position.y, all.position.y);
+  }
+  templates.Align({-1}, {start_px[0]}, frame_pyramid, &some); // an index out of range: no point
+  ASSERT_EQ(some.size(), 1u);
+  EXPECT_FALSE(some[0].ok);
 }
 
 TEST(PatchAligner, FeaturelessPatchesRejected) {

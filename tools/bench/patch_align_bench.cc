@@ -1,6 +1,6 @@
 // Following anchors into a turned and zoomed view: the patch aligner (src/tracking/patch_aligner.h,
 // inverse compositional LK through the homography) against OpenCV's pyramidal LK on the whole anchor
-// frame warped to the predicted pose (what the tracker does now), with exact truth.
+// frame warped to the predicted pose (the tracker's other path, klt_patch_window_px = 0), with exact truth.
 //
 // Per scene (the built-in panorama, a real one) and motion: two 1280 x 720 views A and B are rendered;
 // SIFT in A gives the anchors; their truth in B is the exact reprojection of their rays. The prediction

@@ -300,17 +300,22 @@ struct Variant {
   bool klt, thread;
   int window = 15, points = 300, iterations = 30;
   bool fb = true;
+  int patch_window = TrackerOptions{}.klt_patch_window_px; // 0: cv LK on the warped anchor frame
 };
 
 std::vector<Variant> MakeVariants(const BenchOptions& b) {
   const TrackerOptions& t = b.tracker;
   std::vector<Variant> variants = {
       {"ptzmr (KLT + detection thread)", true, true, 15, t.max_klt_points, t.klt_iterations,
-       t.klt_forward_backward},
-      {"ptzmr, detection on one thread", true, false, 15, 300, 30, t.klt_forward_backward},
+       t.klt_forward_backward, t.klt_patch_window_px},
+      {"ptzmr, detection on one thread", true, false, 15, 300, 30, t.klt_forward_backward,
+       t.klt_patch_window_px},
   };
-  if (b.baselines) // the ratios' reference
+  if (b.baselines) { // the ratios' reference; ptzmr's anchors followed the other way (tracker.h)
     variants.insert(variants.begin() + 1, Variant{"(a) per-frame SIFT (paper's method)", false, false});
+    variants.push_back({"ptzmr, cv LK on the warped frame", true, true, 15, t.max_klt_points,
+                        t.klt_iterations, t.klt_forward_backward, 0});
+  }
   if (b.sweep) {
     variants.push_back({"  window 21", true, true, 21, 300, 30, true});
     variants.push_back({"  150 points", true, true, 15, 150, 30, true});
@@ -331,6 +336,7 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
   o.sift_every_frames = b.tracker.sift_every_frames;
   o.strip_trigger = b.tracker.strip_trigger;
   if (first_variant) {
+    o.klt_template_drift_px = b.tracker.klt_template_drift_px;
     o.klt_warp_tolerance = b.tracker.klt_warp_tolerance;
     o.klt_max_scale_change = b.tracker.klt_max_scale_change;
   }
@@ -342,6 +348,7 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
   o.max_klt_points = v.points;
   o.klt_iterations = v.iterations;
   o.klt_forward_backward = v.fb;
+  o.klt_patch_window_px = v.patch_window;
   Tracker t(map, cam, o);
   const Clock::time_point t0 = Clock::now();
   const double cpu0 = ThreadCpuSeconds();
@@ -619,7 +626,15 @@ int Run(int argc, char** argv) {
           ->capture_default_str();
   unsigned one_seed = 0;
   app.add_option("--seed", one_seed, "One sequence only: shorthand for --seeds N")->excludes(seeds_option);
-  app.add_option("--warp-tolerance", t.klt_warp_tolerance, "ptzmr's anchor warp tolerance (tracker.h)")
+  app.add_option("--patch-window", t.klt_patch_window_px,
+                 "ptzmr's patch aligner window at full resolution (0: cv LK on the warped anchor frame; "
+                 "tracker.h)")
+      ->capture_default_str();
+  app.add_option("--template-drift", t.klt_template_drift_px,
+                 "Drift (px) of the homography at which ptzmr samples its anchors' templates again")
+      ->capture_default_str();
+  app.add_option("--warp-tolerance", t.klt_warp_tolerance,
+                 "ptzmr's anchor frame warp tolerance, with --patch-window 0 (tracker.h)")
       ->capture_default_str();
   app.add_option("--zoom-change", t.klt_max_scale_change,
                  "|ln f| change since a detection that asks for a new one")

@@ -67,6 +67,9 @@ struct TrackerOptions {
 
   // The fast path. use_klt = false runs SIFT on every frame (the paper's method; for benchmarks).
   bool use_klt = true;
+  // cv::calcOpticalFlowPyrLK's window, levels and iterations: for the chain, and for the anchors when
+  // klt_patch_window_px = 0 (the patch aligner uses klt_levels + 1 levels too, 20 iterations per
+  // level, a 1e-3 px stop: patch_aligner.h).
   int klt_window_px = 15;
   int klt_levels = 3;
   int klt_iterations = 30; // LK iterations per level (stop earlier at 0.01 px steps)
