@@ -83,7 +83,7 @@ void PointFollower::SetAnchors(cv::Mat gray, std::vector<cv::Mat> pyramid, const
 
 void PointFollower::SetAnchorsFromCurrent(const cv::Mat& gray, const Correspondences& inliers,
                                           const PtzPose& pose) {
-  // A pyramid of its own (the current one's buffers are reused by the next frames), with derivatives.
+  // A pyramid of its own (the current one's buffers are reused by the next frames).
   std::vector<cv::Mat> pyramid; // derivatives only for cv LK (the aligner takes its template's own)
   BuildKltPyramid(gray, options_, &pyramid, options_.klt_patch_window_px == 0);
   SetAnchors(gray.clone(), std::move(pyramid), inliers, pose);
