@@ -156,25 +156,36 @@ Method CvLk(int window, int levels) {
           }};
 }
 
+// The tracker's anchor pyramid (with derivatives) and frame pyramid exist already: not timed.
+void AlignerPyramids(const Pair& p, const PatchAlignOptions& o, std::vector<cv::Mat>* anchor_pyramid,
+                     std::vector<cv::Mat>* frame_pyramid) {
+  const cv::Size win(o.window_px, o.window_px);
+  cv::buildOpticalFlowPyramid(p.a, *anchor_pyramid, win, o.levels - 1, true);
+  cv::buildOpticalFlowPyramid(p.b, *frame_pyramid, win, o.levels - 1, false);
+}
+
+// The aligner's results as found positions (NaN when not ok) and mean iterations per point.
+void Found(const std::vector<PatchAlignResult>& results, std::vector<cv::Point2f>* found,
+           double* iterations) {
+  found->resize(results.size());
+  *iterations = 0.0;
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    (*found)[i] = results[i].ok ? results[i].position : cv::Point2f(NAN, NAN);
+    *iterations += results[i].iterations / static_cast<double>(results.size());
+  }
+}
+
 Method Aligner(const std::string& name, PatchAlignOptions o) {
   o.Check();
   return {name, [o](const Pair& p, std::vector<cv::Point2f>* found, double* iterations) {
-            // The tracker's anchor pyramid (with derivatives) and frame pyramid exist already: not timed.
-            const cv::Size win(o.window_px, o.window_px);
             std::vector<cv::Mat> anchor_pyramid, frame_pyramid;
-            cv::buildOpticalFlowPyramid(p.a, anchor_pyramid, win, o.levels - 1, true);
-            cv::buildOpticalFlowPyramid(p.b, frame_pyramid, win, o.levels - 1, false);
+            AlignerPyramids(p, o, &anchor_pyramid, &frame_pyramid);
             std::vector<PatchAlignResult> results;
             const auto t0 = std::chrono::steady_clock::now();
             AlignPatches(anchor_pyramid, p.anchor_px, p.a_to_predicted, p.start_px, frame_pyramid, o,
                          &results);
             const double follow_s = Seconds(t0);
-            found->resize(results.size());
-            *iterations = 0.0;
-            for (const PatchAlignResult& r : results)
-              *iterations += r.iterations / static_cast<double>(results.size());
-            for (std::size_t i = 0; i < results.size(); ++i)
-              (*found)[i] = results[i].ok ? results[i].position : cv::Point2f(NAN, NAN);
+            Found(results, found, iterations);
             return std::make_pair(1e6 * follow_s, 0.0);
           }};
 }
@@ -184,10 +195,8 @@ Method Aligner(const std::string& name, PatchAlignOptions o) {
 Method KeptTemplates(const std::string& name, PatchAlignOptions o) {
   o.Check();
   return {name, [o](const Pair& p, std::vector<cv::Point2f>* found, double* iterations) {
-            const cv::Size win(o.window_px, o.window_px);
             std::vector<cv::Mat> anchor_pyramid, frame_pyramid;
-            cv::buildOpticalFlowPyramid(p.a, anchor_pyramid, win, o.levels - 1, true);
-            cv::buildOpticalFlowPyramid(p.b, frame_pyramid, win, o.levels - 1, false);
+            AlignerPyramids(p, o, &anchor_pyramid, &frame_pyramid);
             ptzmr::tracking_internal::PatchTemplates templates;
             const auto t0 = std::chrono::steady_clock::now();
             templates.Build(anchor_pyramid, p.anchor_px, p.a_to_predicted, o);
@@ -196,12 +205,7 @@ Method KeptTemplates(const std::string& name, PatchAlignOptions o) {
             const auto t1 = std::chrono::steady_clock::now();
             templates.Align(p.start_px, frame_pyramid, &results);
             const double follow_s = Seconds(t1);
-            found->resize(results.size());
-            *iterations = 0.0;
-            for (std::size_t i = 0; i < results.size(); ++i) {
-              (*found)[i] = results[i].ok ? results[i].position : cv::Point2f(NAN, NAN);
-              *iterations += results[i].iterations / static_cast<double>(results.size());
-            }
+            Found(results, found, iterations);
             return std::make_pair(1e6 * follow_s, 1e6 * build_s);
           }};
 }
