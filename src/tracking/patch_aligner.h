@@ -32,6 +32,8 @@
 // Level l holds the frame at scale 2^-l (x_l = 2^-l x_0, the convention of OpenCV's pyramidal LK).
 #pragma once
 
+#include "patch_sampling.h"
+
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <vector>
@@ -74,13 +76,13 @@ void AlignPatches(const std::vector<cv::Mat>& anchor_pyramid, const std::vector<
                   const std::vector<cv::Mat>& frame_pyramid, const PatchAlignOptions& options,
                   std::vector<PatchAlignResult>* results);
 
-struct PatchAlignWorkspace;
-
 // The templates of an anchor set, sampled once and aligned into many frames: the template of anchor p,
 // T(u) = A(H^-1(H(p) + u)), does not change when H gains a translation (H' = T_d H gives the same T), so
-// templates built for one predicted pose serve later frames while the rest of the warp holds (Drift).
-// AlignPatches is Build(keep = false) + Align. Memory: 4 floats per window pixel per level and anchor
-// (≈ 20 KB per anchor with the defaults).
+// a template sampled for one predicted pose serves later frames while the rest of the warp holds (Drift).
+// Each anchor keeps the homography its template was sampled with: Refresh samples again only the anchors
+// whose own template has drifted (the perspective part of a turn moves the frame's edges first).
+// Each level of a template is sampled when Align first needs it. AlignPatches is Build(keep = false) +
+// Align. Memory: 4 floats per window pixel per level and anchor (≈ 20 KB per anchor with the defaults).
 class PatchTemplates {
 public:
   // keep = false only records the inputs (Align then samples each template as it goes). The anchor
@@ -89,31 +91,46 @@ public:
              const cv::Matx33d& anchor_to_frame, const PatchAlignOptions& options, bool keep = true);
   // As AlignPatches, for the anchors of Build, start_px in their order.
   void Align(const std::vector<cv::Point2f>& start_px, const std::vector<cv::Mat>& frame_pyramid,
-             std::vector<PatchAlignResult>* results) const;
+             std::vector<PatchAlignResult>* results);
   // The same for the anchors at indices `which` only (into Build's anchors); start_px and *results in
-  // the order of `which` (an index out of range: all not ok).
+  // the order of `which` (an index out of range: all not ok). levels: the pyramid levels to go through
+  // (at most the options', 0 = the options'): 1 when the starts are already within a pixel or so.
   void Align(const std::vector<int>& which, const std::vector<cv::Point2f>& start_px,
-             const std::vector<cv::Mat>& frame_pyramid, std::vector<PatchAlignResult>* results) const;
-  // How far the template pixels' sources move if anchor_to_frame replaced the homography of Build,
-  // translation aside: the largest shift of a window corner's source over the anchors, anchor
-  // pixels (infinite when unusable). Rebuild above about 0.1 px (ptzmr_patch_align_bench's table of kept
-  // templates: up to 0.14 px costs nothing on the real panorama, 0.28 px doubles the rms error).
+             const std::vector<cv::Mat>& frame_pyramid, std::vector<PatchAlignResult>* results,
+             int levels = 0);
+  // How far the template pixels' sources move if anchor_to_frame replaced the homographies the templates
+  // were sampled with, translation aside: the largest shift of a window corner's source over the
+  // anchors, anchor pixels (infinite when unusable). Sample again above about 0.1 px
+  // (ptzmr_patch_align_bench's table of kept templates: up to 0.14 px costs nothing on the real
+  // panorama, 0.28 px doubles the rms error).
   double Drift(const cv::Matx33d& anchor_to_frame) const;
+  // The templates of the anchors at `which` whose own drift (as Drift, for that anchor) exceeds
+  // max_drift_px, and those that had none, are sampled again through anchor_to_frame (each level when
+  // Align next needs it); returns how many.
+  int Refresh(const std::vector<int>& which, const cv::Matx33d& anchor_to_frame, double max_drift_px);
   std::size_t size() const { return anchor_px_.size(); }
   std::size_t Bytes() const;
 
 private:
+  // Anchor k's template is to be sampled through this homography (when Align next needs each level).
+  void SetHomography(std::size_t k, const cv::Matx33d& anchor_to_frame, const cv::Matx33d& frame_to_anchor);
   bool SampleLevel(std::size_t k, int level, PatchAlignWorkspace* ws) const;
+  double AnchorDrift(std::size_t k, const cv::Matx33d& anchor_to_frame,
+                     const cv::Matx33d& frame_to_anchor) const;
 
   PatchAlignOptions options_;
   std::vector<cv::Mat> anchor_pyramid_;
-  cv::Matx33d anchor_to_frame_, frame_to_anchor_;
   std::vector<cv::Point2f> anchor_px_;
-  std::vector<cv::Point2d> centres_; // H(p), NaN when unusable
+  std::vector<cv::Matx33d> frame_to_anchor_; // per anchor: H^-1 of its template's sampling
+  std::vector<cv::Point2d> centres_;         // per anchor: H(p), NaN when unusable
   bool valid_ = false;
-  std::size_t stride_ = 0;           // floats per anchor in store_
-  std::vector<float> store_;         // per anchor and level: T, ∂T/∂x, ∂T/∂y, anchor weights
-  std::vector<std::uint8_t> stored_; // per anchor and level: sampled (not behind the camera)
+  PatchAlignWorkspace fine_, coarse_;     // work buffers (level 0, coarser levels)
+  std::vector<std::size_t> level_offset_; // floats into an anchor's block where level l starts
+  std::size_t stride_ = 0;                // floats per anchor in store_
+  std::vector<float> store_;              // per anchor and level: T, ∂T/∂x, ∂T/∂y, anchor weights
+  // Per anchor and level: sampled, none (behind the camera), or stale (to sample at first use).
+  enum : std::uint8_t { kStale = 0, kSampled = 1, kNone = 2 };
+  std::vector<std::uint8_t> stored_;
 };
 
 } // namespace ptzmr::tracking_internal

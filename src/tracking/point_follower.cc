@@ -1,5 +1,6 @@
 #include "point_follower.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -244,18 +245,21 @@ void PointFollower::AlignAnchors(const std::optional<PtzPose>& prediction, const
   cv::Matx33d h = prediction ? AnchorToFrame(anchor_pose_, *prediction, intrinsics) : cv::Matx33d::eye();
   if (h(2, 2) == 0.0)
     h = cv::Matx33d::eye(); // the prediction looks away from the anchors' frame: try them as they are
-  if (!templates_built_ || anchor_slot_.size() != anchor_px_.size() ||
-      templates_.Drift(h) > options_.klt_template_drift_px) {
+  if (!templates_built_ || anchor_slot_.size() != anchor_px_.size()) {
     templates_.Build(anchor_pyramid_, anchor_px_, h, align_options_, true);
     anchor_slot_.resize(anchor_px_.size());
     std::iota(anchor_slot_.begin(), anchor_slot_.end(), 0);
     templates_built_ = true;
+  } else {
+    templates_.Refresh(anchor_slot_, h, options_.klt_template_drift_px); // the live anchors only
   }
   from_px_.resize(anchor_px_.size());
   for (std::size_t i = 0; i < anchor_px_.size(); ++i)
     from_px_[i] = Apply(h, anchor_px_[i]);
-  StartPositions(anchor_ids_, from_px_, prediction, intrinsics, &next_);
-  templates_.Align(anchor_slot_, next_, pyramid_, &aligned_);
+  // Started where the homography puts them: unlike their key-rays' projections (0.5 px rms off the
+  // frame's content: the map's own error), the prediction's error moves them all alike.
+  next_ = from_px_;
+  AlignFromProbes();
   for (std::size_t i = 0; i < anchor_px_.size(); ++i) {
     const PatchAlignResult& a = aligned_[i];
     const Eigen::Vector2d p(a.position.x, a.position.y);
@@ -265,6 +269,79 @@ void PointFollower::AlignAnchors(const std::optional<PtzPose>& prediction, const
     out->Append(p, map_[static_cast<std::size_t>(anchor_ids_[i])].ray_in_mount.cast<double>(), anchor_ids_[i],
                 anchor_strength_[i]);
   }
+}
+
+void PointFollower::AlignFromProbes() {
+  const std::size_t n = anchor_slot_.size();
+  aligned_.assign(n, PatchAlignResult{});
+  // Probes: every k-th anchor (KeepSpread left them spread over the frame), through every level.
+  const std::size_t probes = std::min(n, kProbes);
+  probe_which_.clear();
+  probe_start_.clear();
+  is_probe_.assign(n, 0);
+  for (std::size_t j = 0; j < probes; ++j) {
+    const std::size_t i = j * n / probes;
+    is_probe_[i] = 1;
+    probe_which_.push_back(anchor_slot_[i]);
+    probe_start_.push_back(next_[i]);
+  }
+  templates_.Align(probe_which_, probe_start_, pyramid_, &probe_result_);
+  // Their shifts from the starts, fitted by a similarity about the frame's centre (the prediction's
+  // errors: a turn shifts every point alike, a zoom radially, a roll about the centre): when every probe
+  // lies within kOneLevelPx (kTwoLevelsPx) of the fit, level 0 (0 and 1) reaches each point from its
+  // start moved by the fit, and the coarse levels' iterations and templates are skipped.
+  Eigen::Matrix4d normal = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
+  // Unknowns: shift x, y, and scale and rotation per 1000 px from the centre (a balanced system).
+  const double cx = 0.5 * pyramid_[0].cols, cy = 0.5 * pyramid_[0].rows;
+  const auto row_x = [&](cv::Point2f p) {
+    return Eigen::Vector4d(1, 0, (static_cast<double>(p.x) - cx) * 1e-3,
+                           -(static_cast<double>(p.y) - cy) * 1e-3);
+  };
+  const auto row_y = [&](cv::Point2f p) {
+    return Eigen::Vector4d(0, 1, (static_cast<double>(p.y) - cy) * 1e-3,
+                           (static_cast<double>(p.x) - cx) * 1e-3);
+  };
+  std::size_t used = 0;
+  for (std::size_t j = 0; j < probes; ++j) {
+    if (!probe_result_[j].ok)
+      continue;
+    const cv::Point2f d = probe_result_[j].position - probe_start_[j];
+    const Eigen::Vector4d rx = row_x(probe_start_[j]), ry = row_y(probe_start_[j]);
+    normal += rx * rx.transpose() + ry * ry.transpose();
+    rhs += rx * static_cast<double>(d.x) + ry * static_cast<double>(d.y);
+    ++used;
+  }
+  int levels = 0; // all
+  Eigen::Vector4d fit = Eigen::Vector4d::Zero();
+  if (used >= kMinProbes) {
+    fit = normal.ldlt().solve(rhs);
+    double worst = 0.0;
+    for (std::size_t j = 0; j < probes; ++j) {
+      if (!probe_result_[j].ok)
+        continue;
+      const cv::Point2f d = probe_result_[j].position - probe_start_[j];
+      worst = std::max(worst, std::hypot(static_cast<double>(d.x) - row_x(probe_start_[j]).dot(fit),
+                                         static_cast<double>(d.y) - row_y(probe_start_[j]).dot(fit)));
+    }
+    if (!std::isfinite(worst))
+      worst = kTwoLevelsPx;
+    levels = worst < kOneLevelPx ? 1 : worst < kTwoLevelsPx ? 2 : 0;
+  }
+  if (levels == 0)
+    fit.setZero();
+  rest_which_.clear();
+  rest_start_.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!is_probe_[i]) {
+      rest_which_.push_back(anchor_slot_[i]);
+      rest_start_.push_back(next_[i] + cv::Point2f(static_cast<float>(row_x(next_[i]).dot(fit)),
+                                                   static_cast<float>(row_y(next_[i]).dot(fit))));
+    }
+  }
+  templates_.Align(rest_which_, rest_start_, pyramid_, &rest_result_, levels);
+  for (std::size_t i = 0, p = 0, r = 0; i < n; ++i)
+    aligned_[i] = is_probe_[i] ? probe_result_[p++] : rest_result_[r++];
 }
 
 void PointFollower::FollowKlt(const std::vector<cv::Mat>& from_pyramid,

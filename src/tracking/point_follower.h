@@ -15,8 +15,11 @@
 //    per-frame SIFT's (ptzmr_tracker_bench);
 //  - the chain: the previous frame's inliers that the anchors did not give (anchors lost on the way, an
 //    older anchor set's points), followed frame to frame with cv::calcOpticalFlowPyrLK.
-// Each point is started at its key-ray's projection at the predicted pose (forward–backward checked
-// with klt_forward_backward, cv LK only).
+// An anchor followed by the aligner starts where the homography puts it (AlignFromProbes: a spread
+// subset of probes goes through every level; when their shifts fit a similarity within a pixel, the
+// others start moved by it and are aligned at full resolution only). A chained point, and an anchor
+// followed by cv LK, starts at its key-ray's projection at the predicted pose (forward–backward checked
+// with klt_forward_backward).
 #pragma once
 
 #include "detection_worker.h"
@@ -76,6 +79,9 @@ private:
   // sampled through the anchor-to-prediction homography, again when it drifts by klt_template_drift_px.
   void AlignAnchors(const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
                     Correspondences* out);
+  // The anchors (anchor_slot_, started at next_) aligned into aligned_: a spread subset of probes first,
+  // through every level; the others at level 0 alone when the probes show the prediction is good.
+  void AlignFromProbes();
   // Where each of `ids` is started in the current frame: its key-ray projected at the prediction, else
   // `fallback` (the point's own position), into *starts.
   void StartPositions(const std::vector<int>& ids, const std::vector<cv::Point2f>& fallback,
@@ -104,6 +110,13 @@ private:
   bool templates_built_ = false;
   std::vector<int> anchor_slot_; // each anchor's index in templates_
   std::vector<PatchAlignResult> aligned_;
+  static constexpr std::size_t kProbes = 24, kMinProbes = 8;
+  static constexpr double kOneLevelPx = 0.75, kTwoLevelsPx = 1.5;
+  std::vector<int> probe_which_, rest_which_;
+  std::vector<cv::Point2f> probe_start_, rest_start_;
+  std::vector<PatchAlignResult> probe_result_, rest_result_;
+  std::vector<char> is_probe_;
+  std::vector<float> shift_x_, shift_y_;
   // Chain: the previous frame's inliers.
   std::vector<cv::Point2f> track_px_;
   std::vector<int> track_ids_;

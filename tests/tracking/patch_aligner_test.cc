@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <gtest/gtest.h>
+#include <numeric>
 #include <opencv2/video/tracking.hpp>
 #include <random>
 
@@ -227,6 +228,68 @@ TEST(PatchAligner, KeptTemplatesServeALaterFrame) {
   templates.Align({-1}, {start_px[0]}, frame_pyramid, &some); // an index out of range: no point
   ASSERT_EQ(some.size(), 1u);
   EXPECT_FALSE(some[0].ok);
+}
+
+// Refresh samples again only the anchors whose own template has drifted. A perspective change (as a
+// pan brings) moves the window corners' sources of anchors on one side of the frame more than on the
+// other; with the median of the anchors' own drifts as the bound, exactly those above it are sampled
+// again, after which no template drifts beyond it, and they align as templates sampled afresh. Level
+// 0 alone, from starts within half a pixel, reaches the same points with fewer iterations.
+TEST(PatchAligner, RefreshResamplesOnlyTheDriftedAnchors) {
+  const Texture f(9);
+  const cv::Matx33d built = Similarity(1.0, 0.0);
+  const cv::Matx33d later = cv::Matx33d(1, 0, 0, 0, 1, 0, 4e-4, 0, 1) * Similarity(1.0, 0.0, 0.9, -0.6);
+  const cv::Mat anchor = Render(f, cv::Matx33d::eye()), frame = Render(f, later.inv());
+  const PatchAlignOptions o = Defaults();
+  std::vector<cv::Mat> anchor_pyramid, frame_pyramid;
+  cv::buildOpticalFlowPyramid(anchor, anchor_pyramid, cv::Size(o.window_px, o.window_px), o.levels - 1,
+                              false);
+  cv::buildOpticalFlowPyramid(frame, frame_pyramid, cv::Size(o.window_px, o.window_px), o.levels - 1, false);
+  std::vector<cv::Point2f> anchor_px, start_px;
+  std::vector<cv::Point2d> truth;
+  for (double y = 50; y < kHeight - 50; y += 35)
+    for (double x = 50; x < kWidth - 50; x += 35) {
+      const cv::Point2d t = Apply(later, cv::Point2d(x + 0.3, y + 0.6));
+      anchor_px.emplace_back(static_cast<float>(x + 0.3), static_cast<float>(y + 0.6));
+      start_px.emplace_back(static_cast<float>(t.x + 0.4), static_cast<float>(t.y - 0.3));
+      truth.push_back(t);
+    }
+  // Each anchor's own drift: a template set of that anchor alone.
+  std::vector<double> own;
+  for (const cv::Point2f& p : anchor_px) {
+    PatchTemplates one;
+    one.Build(anchor_pyramid, {p}, built, o);
+    own.push_back(one.Drift(later));
+  }
+  std::vector<double> sorted = own;
+  std::sort(sorted.begin(), sorted.end());
+  const double bound = 0.5 * (sorted[sorted.size() / 2 - 1] + sorted[sorted.size() / 2]);
+  const int above =
+      static_cast<int>(std::count_if(own.begin(), own.end(), [&](double d) { return d > bound; }));
+  ASSERT_GT(sorted.back(), 1.2 * sorted.front()); // the drifts differ across the frame
+  std::vector<int> all(anchor_px.size());
+  std::iota(all.begin(), all.end(), 0);
+  PatchTemplates templates;
+  templates.Build(anchor_pyramid, anchor_px, built, o);
+  EXPECT_NEAR(templates.Drift(later), sorted.back(), 1e-9);
+  EXPECT_EQ(templates.Refresh(all, later, sorted.back() + 1e-6), 0);
+  EXPECT_EQ(templates.Refresh(all, later, bound), above);
+  EXPECT_LE(templates.Drift(later), bound);
+  EXPECT_EQ(templates.Refresh(all, later, 0.0), static_cast<int>(all.size()) - above);
+  EXPECT_LT(templates.Drift(later), 1e-9); // every template now sampled for `later`
+  std::vector<PatchAlignResult> kept, direct, fine_only;
+  templates.Align(start_px, frame_pyramid, &kept);
+  AlignPatches(anchor_pyramid, anchor_px, later, start_px, frame_pyramid, o, &direct);
+  templates.Align(all, start_px, frame_pyramid, &fine_only, 1);
+  ASSERT_EQ(kept.size(), truth.size());
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    ASSERT_TRUE(kept[i].ok && direct[i].ok && fine_only[i].ok);
+    EXPECT_NEAR(kept[i].position.x, direct[i].position.x, 1e-4);
+    EXPECT_NEAR(kept[i].position.y, direct[i].position.y, 1e-4);
+    EXPECT_NEAR(fine_only[i].position.x, truth[i].x, 0.02);
+    EXPECT_NEAR(fine_only[i].position.y, truth[i].y, 0.02);
+    EXPECT_LT(fine_only[i].iterations, kept[i].iterations);
+  }
 }
 
 TEST(PatchAligner, FeaturelessPatchesRejected) {
