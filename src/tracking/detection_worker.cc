@@ -1,6 +1,7 @@
 #include "detection_worker.h"
 
 #include "detection_plan.h"
+#include "point_follower.h"
 
 #include <algorithm>
 #include <cmath>
@@ -192,7 +193,9 @@ DetectionResult DetectionWorker::Detect(const DetectionJob& job) {
                                                     options_.estimate, job.pose.focal_px);
     r.ok = e.success && e.ransac.num_inliers >= options_.min_inliers;
     if (r.ok) {
-      KeepSpread(e.ransac.inlier_mask, options_.max_klt_points, job.gray.size(), &r.inliers);
+      std::vector<char> mask = e.ransac.inlier_mask;
+      KeepFollowable(job.gray, options_, r.inliers, &mask);
+      KeepSpread(mask, options_.max_klt_points, job.gray.size(), &r.inliers);
       r.pose = e.pose; // the anchors' frame pose (for the warp), from all inliers
     }
   }

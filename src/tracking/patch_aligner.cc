@@ -220,6 +220,23 @@ cv::Point2d Apply(const cv::Matx33d& m, cv::Point2d p) {
 
 } // namespace
 
+void FollowableMask(const cv::Mat& gray, const std::vector<Eigen::Vector2d>& px,
+                    const PatchAlignOptions& options, std::vector<char>* mask) {
+  mask->assign(px.size(), 0);
+  if (gray.empty() || gray.type() != CV_8UC1)
+    return;
+  Workspace ws;
+  ws.Init(options, options.window_px);
+  for (std::size_t i = 0; i < px.size(); ++i) {
+    const cv::Point2d c(px[i].x(), px[i].y());
+    if (!std::isfinite(c.x) || !std::isfinite(c.y) || !SampleTemplate(gray, cv::Matx33d::eye(), c, &ws))
+      continue;
+    LevelTemplate t;
+    WeighTemplate(gray.size(), c, ws.Own(), &ws, &t);
+    (*mask)[i] = t.weight_sum >= 0.5 * ws.weight_total && t.MinEigenvalue() >= options.min_eigenvalue ? 1 : 0;
+  }
+}
+
 void AlignPatches(const std::vector<cv::Mat>& anchor_pyramid, const std::vector<cv::Point2f>& anchor_px,
                   const cv::Matx33d& anchor_to_frame, const std::vector<cv::Point2f>& start_px,
                   const std::vector<cv::Mat>& frame_pyramid, const PatchAlignOptions& options,

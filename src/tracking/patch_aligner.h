@@ -34,6 +34,7 @@
 
 #include "patch_sampling.h"
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <vector>
@@ -58,6 +59,15 @@ struct PatchAlignOptions {
 
   void Check() const; // throws ptzmr::Error on a bad value
 };
+
+// Which points of a frame the aligner can follow from it: their level-0 template in that frame passes
+// AlignPoint's tests (at least half the window inside, smallest eigenvalue of the weighted mean ∇T ∇T^T
+// at least options.min_eigenvalue). A SIFT feature of a large, smooth blob is detected and matched but
+// fails them; choosing anchors among the points that pass keeps the anchor set the pose was solved with
+// (a set that loses a fifth of its points at the next frame shifts the pose by their share of the map's
+// errors).
+void FollowableMask(const cv::Mat& gray, const std::vector<Eigen::Vector2d>& px,
+                    const PatchAlignOptions& options, std::vector<char>* mask);
 
 struct PatchAlignResult {
   cv::Point2f position; // in the current frame (level-0 pixels)

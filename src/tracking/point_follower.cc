@@ -28,14 +28,28 @@ void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::ve
                               options.klt_levels, with_derivatives);
 }
 
-PointFollower::PointFollower(const KeyRayMap& map, const TrackerOptions& options)
-    : map_(map), options_(options) {
-  align_options_.window_px = std::max(options.klt_patch_window_px, 3);
-  align_options_.levels = std::min(options.klt_levels + 1, 8); // cv LK's reach on the same pyramid
+PatchAlignOptions AnchorAlignOptions(const TrackerOptions& options) {
+  PatchAlignOptions o;
+  o.window_px = std::max(options.klt_patch_window_px, 3);
+  o.levels = std::min(options.klt_levels + 1, 8); // cv LK's reach on the same pyramid
   // Frames of a live camera change exposure (the end-to-end sequence drifts in gain): a gain and offset
   // per point (end_to_end_test: pan p95 0.0023 deg with, 0.0029 without; the bench, same either way).
-  align_options_.gain_offset = true;
+  o.gain_offset = true;
+  return o;
 }
+
+void KeepFollowable(const cv::Mat& gray, const TrackerOptions& options, const Correspondences& c,
+                    std::vector<char>* mask) {
+  if (options.klt_patch_window_px == 0 || !options.use_klt)
+    return;
+  std::vector<char> followable;
+  FollowableMask(gray, c.pixels, AnchorAlignOptions(options), &followable);
+  for (std::size_t i = 0; i < mask->size() && i < followable.size(); ++i)
+    (*mask)[i] = (*mask)[i] && followable[i];
+}
+
+PointFollower::PointFollower(const KeyRayMap& map, const TrackerOptions& options)
+    : map_(map), options_(options), align_options_(AnchorAlignOptions(options)) {}
 
 void PointFollower::Reset() {
   templates_ = PatchTemplates{}; // releases the old anchor pyramid it shares

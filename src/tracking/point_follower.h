@@ -36,6 +36,13 @@ namespace ptzmr::tracking_internal {
 void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::vector<cv::Mat>* out,
                      bool with_derivatives = true);
 
+// The patch aligner's options for the tracker's anchors.
+PatchAlignOptions AnchorAlignOptions(const TrackerOptions& options);
+// Clears mask[i] where the aligner cannot follow c.pixels[i] from gray (FollowableMask; nothing when the
+// anchors are followed by cv LK): the inliers an anchor set is chosen from.
+void KeepFollowable(const cv::Mat& gray, const TrackerOptions& options, const Correspondences& c,
+                    std::vector<char>* mask);
+
 class PointFollower {
 public:
   PointFollower(const KeyRayMap& map, const TrackerOptions& options);

@@ -285,7 +285,9 @@ struct Tracker::Impl {
 
   // A tracked SIFT frame: its inliers become the anchor set and the points followed frame to frame.
   TrackerFrameResult SucceedSift(const Solve& s, const cv::Mat& gray, double t_s, bool relocalized) {
-    SeedTracks(s);
+    Solve followed = s; // the anchors: inliers the aligner can follow (point_follower.h)
+    tracking_internal::KeepFollowable(gray, options, current, &followed.inlier_mask);
+    SeedTracks(followed);
     detection_focal_px = s.pose.focal_px;
     last_full_detection = frame_number;
     moved_since_full = false;

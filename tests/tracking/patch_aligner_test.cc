@@ -307,6 +307,50 @@ TEST(PatchAligner, FeaturelessPatchesRejected) {
   EXPECT_LT(textured.max_px, 0.02);
 }
 
+// FollowableMask says beforehand which points the aligner will reject as featureless or cut off: on the
+// flat right half none, on the textured left half all but those whose window is mostly off the frame.
+TEST(PatchAligner, FollowableMaskPredictsTheAlignersRejections) {
+  const Texture f(5);
+  const cv::Mat image = Render(f, cv::Matx33d::eye(), 1.0, 0.0, true);
+  std::vector<Eigen::Vector2d> px;
+  for (double y = 40; y < kHeight - 40; y += 20)
+    for (double x = 30; x < kWidth - 30; x += 20)
+      px.emplace_back(x + 0.4, y + 0.3);
+  px.emplace_back(0.0, 100.0);          // 15 of the 31 columns inside (with their gradient): cut off
+  px.emplace_back(40.0, kHeight - 1.0); // the same with rows, at the bottom
+  px.emplace_back(NAN, 50.0);           // not a point
+  std::vector<char> mask;
+  FollowableMask(image, px, Defaults(), &mask);
+  ASSERT_EQ(mask.size(), px.size());
+  std::vector<cv::Mat> pyramid;
+  cv::buildOpticalFlowPyramid(image, pyramid, cv::Size(31, 31), Defaults().levels - 1, false);
+  std::vector<cv::Point2f> at;
+  for (const Eigen::Vector2d& p : px)
+    at.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+  std::vector<PatchAlignResult> aligned;
+  AlignPatches(pyramid, at, cv::Matx33d::eye(), at, pyramid, Defaults(), &aligned);
+  int flat = 0, textured = 0;
+  for (std::size_t i = 0; i + 3 < px.size(); ++i) {
+    const bool left = px[i].x()<kWidth / 2 - 20, right = px[i].x()> kWidth / 2 + 20;
+    if (right) {
+      EXPECT_FALSE(mask[i]) << px[i].transpose();
+      ++flat;
+    }
+    if (left) {
+      EXPECT_TRUE(mask[i]) << px[i].transpose();
+      ++textured;
+    }
+    EXPECT_EQ(mask[i] != 0, aligned[i].ok) << px[i].transpose(); // the aligner's own verdict
+  }
+  EXPECT_GT(flat, 10);
+  EXPECT_GT(textured, 10);
+  EXPECT_FALSE(mask[px.size() - 3]);
+  EXPECT_FALSE(mask[px.size() - 2]);
+  EXPECT_FALSE(mask[px.size() - 1]);
+  FollowableMask(cv::Mat(), px, Defaults(), &mask); // no image: nothing followable
+  EXPECT_EQ(std::count(mask.begin(), mask.end(), 1), 0);
+}
+
 TEST(PatchAligner, MismatchedInputsGiveNoPoint) {
   const Texture f(6);
   const cv::Mat image = Render(f, cv::Matx33d::eye());

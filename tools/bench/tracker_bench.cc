@@ -308,8 +308,8 @@ std::vector<Variant> MakeVariants(const BenchOptions& b) {
   std::vector<Variant> variants = {
       {"ptzmr (KLT + detection thread)", true, true, 15, t.max_klt_points, t.klt_iterations,
        t.klt_forward_backward, t.klt_patch_window_px},
-      {"ptzmr, detection on one thread", true, false, 15, 300, 30, t.klt_forward_backward,
-       t.klt_patch_window_px},
+      {"ptzmr, detection on one thread", true, false, 15, t.max_klt_points, t.klt_iterations,
+       t.klt_forward_backward, t.klt_patch_window_px},
   };
   if (b.baselines) { // the ratios' reference; ptzmr's anchors followed the other way (tracker.h)
     variants.insert(variants.begin() + 1, Variant{"(a) per-frame SIFT (paper's method)", false, false});
@@ -335,14 +335,16 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
   o.detection_thread = v.thread;
   o.sift_every_frames = b.tracker.sift_every_frames;
   o.strip_trigger = b.tracker.strip_trigger;
-  if (first_variant) {
+  if (v.klt) { // the options given apply to every row of ptzmr
     o.klt_template_drift_px = b.tracker.klt_template_drift_px;
     o.klt_warp_tolerance = b.tracker.klt_warp_tolerance;
     o.klt_max_scale_change = b.tracker.klt_max_scale_change;
   }
   o.max_strip_area = b.tracker.max_strip_area;
-  if (v.klt)
+  if (v.klt) {
     o.sift.detection_scale = b.tracker.sift.detection_scale;
+    o.sift.max_features = b.tracker.sift.max_features;
+  }
   o.detection_lag_frames = b.tracker.detection_lag_frames;
   o.klt_window_px = v.window;
   o.max_klt_points = v.points;
@@ -576,7 +578,19 @@ void PrintTable(const BenchOptions& b, const std::vector<Row>& rows, int a_index
       moving += truth.moving[i] && truth.seed_index[i] == si ? 1 : 0;
     std::printf("seed %u (%d of %d frames moving):%s\n", b.seeds[s], moving, b.frames, line.c_str());
   }
-  for (const Row& r : rows) {
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const Row& r = rows[k];
+    if (r.detect_ms <= 0.0 && r.sift_frames >= 0 && static_cast<int>(k) != a_index && r.runs > 0) {
+      // One thread does everything: its CPU after the first frames is the steady rate on one core.
+      const double later = n_images - r.runs;
+      const double tracker = (r.cpu_ms - r.first_cpu_ms) / later;
+      std::printf("%s: %.2f ms/frame mean after each sequence's first frame (the first, relocalisation "
+                  "against the whole map: %.1f ms mean of %d; SIFT frames included): one core %.0f frames/s, "
+                  "%s (a)\n",
+                  r.name.c_str(), tracker, r.first_cpu_ms / r.runs, r.runs, 1e3 / std::max(tracker, 1e-3),
+                  vs_a(a_cpu / tracker).c_str());
+      continue;
+    }
     if (r.detect_ms <= 0.0)
       continue;
     const double det = r.detect_ms / n_images;
@@ -658,6 +672,9 @@ int Run(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--detection-scale", t.sift.detection_scale,
                  "SIFT scale of ptzmr's detections (1 = full resolution; sift.h detection_scale)")
+      ->capture_default_str();
+  app.add_option("--sift-features", t.sift.max_features,
+                 "SIFT keypoints kept per detection by ptzmr (the strongest; sift.h max_features)")
       ->capture_default_str();
   app.add_option("--sift-every", t.sift_every_frames, "Detection at least every N frames")
       ->capture_default_str();
