@@ -344,6 +344,9 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
   if (v.klt) {
     o.sift.detection_scale = b.tracker.sift.detection_scale;
     o.sift.max_features = b.tracker.sift.max_features;
+  } else {
+    o.sift.max_features =
+        SiftOptions{}.max_features; // (a) with all 4000 (its matches, the stronger baseline)
   }
   o.detection_lag_frames = b.tracker.detection_lag_frames;
   o.klt_window_px = v.window;

@@ -56,13 +56,22 @@
 
 namespace ptzmr {
 
+// The tracker's SIFT: the strongest 2000 keypoints of a frame (the map keeps 4000 per view). On
+// ptzmr_tracker_bench's six sequences they give the same anchors and poses as 4000, for a cheaper
+// detection (fewer descriptors).
+inline SiftOptions TrackerSiftOptions() {
+  SiftOptions o;
+  o.max_features = 2000;
+  return o;
+}
+
 struct TrackerOptions {
-  SiftOptions sift;                  // detection on SIFT frames
-  GatedMatchOptions gated;           // local matching around the prediction
-  double visible_margin_px = 40.0;   // key-rays projected up to this far outside the frame
-  double lost_gate_radius_px = 80.0; // gate after a failed frame (the prediction is less certain)
-  PtzPoseEstimateOptions estimate;   // RANSAC (max_error px), two-point solver, LM refinement
-  int min_inliers = 12;              // a solve with fewer inliers is not `tracked`
+  SiftOptions sift = TrackerSiftOptions(); // detection on SIFT frames
+  GatedMatchOptions gated;                 // local matching around the prediction
+  double visible_margin_px = 40.0;         // key-rays projected up to this far outside the frame
+  double lost_gate_radius_px = 80.0;       // gate after a failed frame (the prediction is less certain)
+  PtzPoseEstimateOptions estimate;         // RANSAC (max_error px), two-point solver, LM refinement
+  int min_inliers = 12;                    // a solve with fewer inliers is not `tracked`
   double min_inlier_ratio = 0.25;
 
   // The fast path. use_klt = false runs SIFT on every frame (the paper's method; for benchmarks).
