@@ -481,6 +481,33 @@ TEST(TrackCli, EveryFrameGetsOneRowInOrderAndJsonLines) {
   EXPECT_NE(r.out.find("\"status\":\"tracked\""), std::string::npos);
 }
 
+// --one-thread (detections on the tracking thread): every frame tracked too, at the same poses within
+// the tracker's own accuracy (its anchor sets differ: SIFT frames instead of detection jobs).
+TEST(TrackCli, OneThreadTracksEveryFrameAtTheSamePoses) {
+  CliFiles f;
+  WriteCliFiles(&f, 20);
+  const auto both = f.dir / "both.csv", one = f.dir / "one.csv";
+  const std::vector<std::string> args = {"-q",           "track",           "--map",
+                                         f.map.string(), "--video",         f.video.string(),
+                                         "--frames",     f.frames.string(), "--out"};
+  std::vector<std::string> a = args, b = args;
+  a.push_back(both.string());
+  b.push_back(one.string());
+  b.push_back("--one-thread");
+  const auto ra = ptzmr::testing::RunPtzmr(a, 120.0), rb = ptzmr::testing::RunPtzmr(b, 120.0);
+  ASSERT_EQ(ra.exit_code, 0) << ra.err;
+  ASSERT_EQ(rb.exit_code, 0) << rb.err;
+  const std::vector<FramePoseRow> pa = ReadFramePoses(both), pb = ReadFramePoses(one);
+  ASSERT_EQ(pa.size(), 20u);
+  ASSERT_EQ(pb.size(), 20u);
+  for (std::size_t i = 0; i < pb.size(); ++i) {
+    EXPECT_EQ(pb[i].status, PoseStatus::kTracked) << i;
+    EXPECT_NEAR(WrapDeg(pb[i].pan_deg - pa[i].pan_deg), 0.0, 0.01) << i;
+    EXPECT_NEAR(pb[i].tilt_deg, pa[i].tilt_deg, 0.01) << i;
+    EXPECT_NEAR(pb[i].focal_px / pa[i].focal_px, 1.0, 1e-3) << i;
+  }
+}
+
 // Frames the map's camera cannot serve (another aspect ratio, lens distortion): no row `tracked`, and
 // stderr says why once, not once per frame.
 TEST(TrackCli, FramesTheMapCannotServeSayWhyOnce) {

@@ -34,6 +34,7 @@ struct TrackCliOptions {
   std::string mode = "auto";
   std::string backend = "auto";
   bool no_klt = false;
+  bool one_thread = false;
   int sift_every = ptzmr::TrackerOptions{}.sift_every_frames;
   int max_features = 2000;
   double read_timeout_s = 5.0;
@@ -84,6 +85,7 @@ void RunTrack(const TrackCliOptions& o) {
 
   TrackerOptions options;
   options.use_klt = !o.no_klt;
+  options.detection_thread = !o.one_thread;
   options.sift_every_frames = o.sift_every;
   options.sift.max_features = o.max_features;
   Tracker tracker(map.keyrays, map.camera, options, std::move(motion));
@@ -226,6 +228,9 @@ void AddTrackCommand(CLI::App& app) {
       ->check(CLI::IsMember({"auto", "ffmpeg", "gstreamer"}))
       ->capture_default_str();
   sub->add_flag("--no-klt", opts->no_klt, "SIFT on every frame (the seed paper's method; slow)");
+  sub->add_flag("--one-thread", opts->one_thread,
+                "Detections on the tracking thread (one core); by default they run on a second thread, "
+                "so a frame never waits for a full-frame SIFT");
   sub->add_option("--sift-every", opts->sift_every,
                   "Full-frame detection at least every N frames (safety; also when needed)")
       ->check(CLI::PositiveNumber)
