@@ -174,6 +174,24 @@ TEST(PatchAligner, GainAndOffsetOfTheFrame) {
   ExpectRecovered(Align(anchor, frame, zoom, zoom, o), 0.03, 0.005);
 }
 
+// Anchor points on a grid 50 px inside the frame (each at `sub` within its pixel), their truth h(p) in
+// the frame, and starts off the truth by `start_off`.
+struct Grid {
+  std::vector<cv::Point2f> anchor_px, start_px;
+  std::vector<cv::Point2d> truth;
+};
+Grid MakeGrid(const cv::Matx33d& h, double step, cv::Point2d sub, cv::Point2d start_off) {
+  Grid g;
+  for (double y = 50; y < kHeight - 50; y += step)
+    for (double x = 50; x < kWidth - 50; x += step) {
+      const cv::Point2d p(x + sub.x, y + sub.y), t = Apply(h, p);
+      g.anchor_px.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
+      g.start_px.emplace_back(static_cast<float>(t.x + start_off.x), static_cast<float>(t.y + start_off.y));
+      g.truth.push_back(t);
+    }
+  return g;
+}
+
 // Templates sampled once serve a later frame whose homography differs by a translation (the template
 // of p, A(H^-1(H(p) + u)), does not change), and give what AlignPatches gives; Drift sees the difference.
 TEST(PatchAligner, KeptTemplatesServeALaterFrame) {
@@ -184,15 +202,9 @@ TEST(PatchAligner, KeptTemplatesServeALaterFrame) {
   std::vector<cv::Mat> anchor_pyramid, frame_pyramid;
   cv::buildOpticalFlowPyramid(anchor, anchor_pyramid, cv::Size(o.window_px, o.window_px), o.levels - 1, true);
   cv::buildOpticalFlowPyramid(frame, frame_pyramid, cv::Size(o.window_px, o.window_px), o.levels - 1, false);
-  std::vector<cv::Point2f> anchor_px, start_px;
-  std::vector<cv::Point2d> truth;
-  for (double y = 50; y < kHeight - 50; y += 30)
-    for (double x = 50; x < kWidth - 50; x += 30) {
-      const cv::Point2d t = Apply(later, cv::Point2d(x + 0.21, y + 0.77));
-      anchor_px.emplace_back(static_cast<float>(x + 0.21), static_cast<float>(y + 0.77));
-      start_px.emplace_back(static_cast<float>(t.x + 2.0), static_cast<float>(t.y - 2.2));
-      truth.push_back(t);
-    }
+  const Grid grid = MakeGrid(later, 30, {0.21, 0.77}, {2.0, -2.2});
+  const std::vector<cv::Point2f>&anchor_px = grid.anchor_px, &start_px = grid.start_px;
+  const std::vector<cv::Point2d>& truth = grid.truth;
   PatchTemplates templates;
   templates.Build(anchor_pyramid, anchor_px, built, o);
   EXPECT_LT(templates.Drift(later), 1e-6);
@@ -245,15 +257,9 @@ TEST(PatchAligner, RefreshResamplesOnlyTheDriftedAnchors) {
   cv::buildOpticalFlowPyramid(anchor, anchor_pyramid, cv::Size(o.window_px, o.window_px), o.levels - 1,
                               false);
   cv::buildOpticalFlowPyramid(frame, frame_pyramid, cv::Size(o.window_px, o.window_px), o.levels - 1, false);
-  std::vector<cv::Point2f> anchor_px, start_px;
-  std::vector<cv::Point2d> truth;
-  for (double y = 50; y < kHeight - 50; y += 35)
-    for (double x = 50; x < kWidth - 50; x += 35) {
-      const cv::Point2d t = Apply(later, cv::Point2d(x + 0.3, y + 0.6));
-      anchor_px.emplace_back(static_cast<float>(x + 0.3), static_cast<float>(y + 0.6));
-      start_px.emplace_back(static_cast<float>(t.x + 0.4), static_cast<float>(t.y - 0.3));
-      truth.push_back(t);
-    }
+  const Grid grid = MakeGrid(later, 35, {0.3, 0.6}, {0.4, -0.3});
+  const std::vector<cv::Point2f>&anchor_px = grid.anchor_px, &start_px = grid.start_px;
+  const std::vector<cv::Point2d>& truth = grid.truth;
   // Each anchor's own drift: a template set of that anchor alone.
   std::vector<double> own;
   for (const cv::Point2f& p : anchor_px) {
