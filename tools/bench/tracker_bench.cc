@@ -339,6 +339,7 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
     o.klt_template_drift_px = b.tracker.klt_template_drift_px;
     o.klt_warp_tolerance = b.tracker.klt_warp_tolerance;
     o.klt_max_scale_change = b.tracker.klt_max_scale_change;
+    o.min_klt_points = b.tracker.min_klt_points;
   }
   o.max_strip_area = b.tracker.max_strip_area;
   if (v.klt) {
@@ -646,6 +647,8 @@ int Run(int argc, char** argv) {
   app.add_option("--patch-window", t.klt_patch_window_px,
                  "ptzmr's patch aligner window at full resolution (0: cv LK on the warped anchor frame; "
                  "tracker.h)")
+      ->capture_default_str();
+  app.add_option("--min-points", t.min_klt_points, "ptzmr detects again below this many followed points")
       ->capture_default_str();
   app.add_option("--template-drift", t.klt_template_drift_px,
                  "Drift (px) of the homography at which ptzmr samples its anchors' templates again")
