@@ -24,7 +24,8 @@
 //    weight is below min_eigenvalue (featureless), when less than half its window lies in both frames,
 //    when its template falls behind the camera, or when the result is not finite or leaves the frame.
 //  Measured (ptzmr_patch_align_bench, 1280 x 720, exact truth): with the defaults, 0.28x the rms and
-//  0.32x the coherent error of cv LK 15/4 with the warp, at 0.57x its cost per point counting the warp.
+//  0.32x the coherent error of cv LK 15/4 with the warp, at 0.64-0.77x its cost per point counting the warp
+//  (runs vary).
 //
 // Pyramids: the layout of cv::buildOpticalFlowPyramid (8-bit single-channel levels, with or without
 // the interleaved derivative images, which are skipped), so the tracker's existing anchor and frame
