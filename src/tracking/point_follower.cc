@@ -40,7 +40,7 @@ PatchAlignOptions AnchorAlignOptions(const TrackerOptions& options) {
 
 void KeepFollowable(const cv::Mat& gray, const TrackerOptions& options, const Correspondences& c,
                     std::vector<char>* mask) {
-  if (options.klt_patch_window_px == 0 || !options.use_klt)
+  if (!options.klt_followable_anchors || options.klt_patch_window_px == 0 || !options.use_klt)
     return;
   std::vector<char> followable;
   FollowableMask(gray, c.pixels, AnchorAlignOptions(options), &followable);
@@ -330,15 +330,19 @@ void PointFollower::AlignFromProbes() {
   Eigen::Vector4d fit = Eigen::Vector4d::Zero();
   if (used >= kMinProbes) {
     fit = normal.ldlt().solve(rhs);
-    double worst = 0.0;
+    double worst = 0.0, moved = 0.0;
     for (std::size_t j = 0; j < probes; ++j) {
       if (!probe_result_[j].ok)
         continue;
       const cv::Point2f d = probe_result_[j].position - probe_start_[j];
-      worst = std::max(worst, std::hypot(static_cast<double>(d.x) - row_x(probe_start_[j]).dot(fit),
-                                         static_cast<double>(d.y) - row_y(probe_start_[j]).dot(fit)));
+      const double fx = row_x(probe_start_[j]).dot(fit), fy = row_y(probe_start_[j]).dot(fit);
+      worst = std::max(worst, std::hypot(static_cast<double>(d.x) - fx, static_cast<double>(d.y) - fy));
+      moved = std::max(moved, std::hypot(fx, fy));
     }
-    if (!std::isfinite(worst))
+    // A prediction off by more than kMaxShortcutShiftPx (frames dropped or late, a sudden move) is where
+    // a view of repeated structure can hold a consistent wrong shift: every anchor then goes through
+    // every level from its own start, as the probes did.
+    if (!std::isfinite(worst) || !std::isfinite(moved) || moved > kMaxShortcutShiftPx)
       worst = kTwoLevelsPx;
     levels = worst < kOneLevelPx ? 1 : worst < kTwoLevelsPx ? 2 : 0;
   }

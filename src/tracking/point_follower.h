@@ -38,8 +38,9 @@ void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::ve
 
 // The patch aligner's options for the tracker's anchors.
 PatchAlignOptions AnchorAlignOptions(const TrackerOptions& options);
-// Clears mask[i] where the aligner cannot follow c.pixels[i] from gray (FollowableMask; nothing when the
-// anchors are followed by cv LK): the inliers an anchor set is chosen from.
+// Clears mask[i] where the aligner cannot follow c.pixels[i] from gray (FollowableMask; nothing unless
+// klt_followable_anchors, or when the anchors are followed by cv LK): the inliers an anchor set is
+// chosen from.
 void KeepFollowable(const cv::Mat& gray, const TrackerOptions& options, const Correspondences& c,
                     std::vector<char>* mask);
 
@@ -118,7 +119,7 @@ private:
   std::vector<int> anchor_slot_; // each anchor's index in templates_
   std::vector<PatchAlignResult> aligned_;
   static constexpr std::size_t kProbes = 24, kMinProbes = 8;
-  static constexpr double kOneLevelPx = 0.75, kTwoLevelsPx = 1.5;
+  static constexpr double kOneLevelPx = 0.75, kTwoLevelsPx = 1.5, kMaxShortcutShiftPx = 2.0;
   std::vector<int> probe_which_, rest_which_;
   std::vector<cv::Point2f> probe_start_, rest_start_;
   std::vector<PatchAlignResult> probe_result_, rest_result_;

@@ -340,6 +340,7 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
     o.klt_warp_tolerance = b.tracker.klt_warp_tolerance;
     o.klt_max_scale_change = b.tracker.klt_max_scale_change;
     o.min_klt_points = b.tracker.min_klt_points;
+    o.klt_followable_anchors = b.tracker.klt_followable_anchors;
   }
   o.max_strip_area = b.tracker.max_strip_area;
   if (v.klt) {
@@ -647,6 +648,9 @@ int Run(int argc, char** argv) {
   app.add_option("--patch-window", t.klt_patch_window_px,
                  "ptzmr's patch aligner window at full resolution (0: cv LK on the warped anchor frame; "
                  "tracker.h)")
+      ->capture_default_str();
+  app.add_option("--followable-anchors", t.klt_followable_anchors,
+                 "ptzmr chooses anchors among the inliers its aligner can follow (tracker.h)")
       ->capture_default_str();
   app.add_option("--min-points", t.min_klt_points, "ptzmr detects again below this many followed points")
       ->capture_default_str();

@@ -104,6 +104,13 @@ struct TrackerOptions {
   // moved their sources by klt_template_drift_px (translation aside).
   int klt_patch_window_px = 31;
   double klt_template_drift_px = 0.1;
+  // Choose each anchor set among the inliers the aligner can follow (FollowableMask, patch_aligner.h),
+  // so the set the pose is solved with is the set followed (a set that loses a fifth of its points at
+  // the next frame moves the pose by their share of the map's errors). Off by default: p95 errors fall
+  // on the bench's sequences (one thread, six seeds: tilt 0.00178 -> 0.00132 deg), but in the RTSP
+  // reconnection test under a 2-core load it locked wrong (pan p95 2 deg) in 3 of 23 runs, against 0 of
+  // 20 without; why is not yet understood.
+  bool klt_followable_anchors = false;
   // KLT follows only between frames this close in time: across a longer gap (a stream that stopped
   // and came back, a paused file, frames late under load) the view may have jumped, and LK on a
   // repetitive scene can lock onto a consistent but wrong shift. The next frame is then a SIFT frame
