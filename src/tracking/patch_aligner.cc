@@ -375,9 +375,12 @@ double PatchTemplates::Drift(const cv::Matx33d& anchor_to_frame) const {
     return std::numeric_limits<double>::infinity();
   const cv::Matx33d inverse = anchor_to_frame.inv();
   double worst = 0.0;
-  for (std::size_t k = 0; k < anchor_px_.size(); ++k)
+  bool any = anchor_px_.empty();
+  for (std::size_t k = 0; k < anchor_px_.size(); ++k) {
     worst = std::max(worst, AnchorDrift(k, anchor_to_frame, inverse));
-  return worst;
+    any = any || std::isfinite(centres_[k].x);
+  }
+  return any ? worst : std::numeric_limits<double>::infinity(); // no template at all: unusable
 }
 
 int PatchTemplates::Refresh(const std::vector<int>& which, const cv::Matx33d& anchor_to_frame,
