@@ -192,11 +192,23 @@ struct Tracker::Impl {
     }
   }
 
-  // |ln f ratio| between pose and the last detection: LK's anchors are warped by it, and a fresh
-  // detection is wanted beyond klt_max_scale_change (the detection's SIFT scales fit the frame again).
+  // |ln f ratio| between pose and the anchors' frame: LK's anchors are warped by it, and beyond
+  // klt_max_scale_change they are sampled again at the frame's scale (CanReanchor) or a fresh detection
+  // is wanted (the detection's SIFT scales fit the frame again).
   bool Zoomed(const PtzPose& pose) const {
     return detection_focal_px > 0 &&
            std::abs(std::log(pose.focal_px / detection_focal_px)) > options.klt_max_scale_change;
+  }
+  bool CanReanchor(std::size_t followed_inliers) const {
+    return options.klt_reanchor_on_zoom && options.use_klt &&
+           static_cast<int>(followed_inliers) >= options.klt_reanchor_min_points;
+  }
+  // After a zoom: this frame's followed inliers (`current`, kept by SeedTracks) become the anchor set.
+  void ReanchorAfterZoom(const cv::Mat& gray, const PtzPose& pose) {
+    if (!Zoomed(pose) || !CanReanchor(current.size()))
+      return;
+    follower.SetAnchorsFromCurrent(gray, current, pose);
+    detection_focal_px = pose.focal_px; // (not the strips' coverage: no new content came with it)
   }
 
   // Hands this frame to the detection thread when the followed points (`current`, this frame's
@@ -333,13 +345,14 @@ struct Tracker::Impl {
       const bool sift_due =
           follower.empty() || (!worker && (frame_number - last_detection >= options.sift_every_frames ||
                                            static_cast<int>(follower.num_tracks()) < options.min_klt_points ||
-                                           (prediction && Zoomed(*prediction))));
+                                           (prediction && Zoomed(*prediction) && !CanReanchor(follower.num_tracks()))));
       if (!sift_due) {
         current.clear();
         follower.Follow(prediction, intrinsics, &current);
         const Solve s = SolvePose(prediction);
         if (s.ok) {
           SeedTracks(s);
+          ReanchorAfterZoom(gray, s.pose);
           MaybeSubmitDetection(gray, s.pose);
           follower.EndFrame(true);
           return Succeed(s, t_s, false, false);

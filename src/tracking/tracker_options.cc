@@ -21,6 +21,7 @@ void TrackerOptions::Check() const {
   Require(klt_levels >= 0 && klt_levels <= 8, "tracker: KLT levels must be in [0, 8]");
   Require(klt_max_scale_change > 0 && klt_max_anchor_scale >= klt_max_scale_change,
           "tracker: KLT scale changes must be positive, the anchors' at least the detection's");
+  Require(klt_reanchor_min_points >= min_inliers, "tracker: re-anchoring needs at least min_inliers points");
   Require(klt_max_gap_s > 0, "tracker: KLT time gap must be positive");
   Require(klt_warp_tolerance >= 0, "tracker: KLT warp tolerance must be >= 0");
   Require(klt_iterations >= 1, "tracker: KLT iterations must be positive");

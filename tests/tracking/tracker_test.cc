@@ -258,26 +258,60 @@ TEST(DetectionPlan, KeptPointsAreSpreadOverTheFrame) {
   EXPECT_GE(bottom, 8); // every bottom cell is taken before the crowded cell's second point
 }
 
-// A zoom of 1.5x in 40 frames while panning: the anchors are followed through it (their frame warped to
-// the predicted pose, point_follower.h) and the detections stay on the detection thread, so the only
-// SIFT frame on the tracker's thread is the first; and still the issue's accuracy, with the focal
-// length followed.
-TEST(Tracker, ZoomIsFollowedWithNoSiftFrameOnTheTrackerThread) {
-  const Scene& s = GetScene();
-  constexpr int kFrames = 40;
+// A zoom of 1.5x in 40 frames while panning, tracked from its first frame: the results and the number
+// of SIFT frames on the tracker's thread.
+struct ZoomRun {
   std::vector<PtzPose> truth;
   std::vector<TrackerFrameResult> results;
-  Tracker tracker(s.map, s.camera, TrackerOptions{});
   int sift_frames = 0;
+  TrackerDetections detections;
+};
+ZoomRun TrackZoom(const TrackerOptions& options) {
+  const Scene& s = GetScene();
+  constexpr int kFrames = 40;
+  ZoomRun run;
+  Tracker tracker(s.map, s.camera, options);
   for (int i = 0; i < kFrames; ++i) {
     const double u = static_cast<double>(i) / (kFrames - 1);
-    truth.push_back(PtzPose::FromDegrees(-6.0 + 8.0 * u, -4.0 - 2.0 * u, 560.0 * std::pow(1.5, u)));
-    results.push_back(tracker.Track(RenderView(s.panorama, truth.back(), s.camera), i / kFps));
-    ASSERT_EQ(results.back().status, PoseStatus::kTracked) << i << " " << results.back().note;
-    sift_frames += results.back().sift_frame ? 1 : 0;
+    run.truth.push_back(PtzPose::FromDegrees(-6.0 + 8.0 * u, -4.0 - 2.0 * u, 560.0 * std::pow(1.5, u)));
+    run.results.push_back(tracker.Track(RenderView(s.panorama, run.truth.back(), s.camera), i / kFps));
+    EXPECT_EQ(run.results.back().status, PoseStatus::kTracked) << i << " " << run.results.back().note;
+    run.sift_frames += run.results.back().sift_frame ? 1 : 0;
   }
-  EXPECT_EQ(sift_frames, 1);
-  ExpectIssueTargets(Evaluate(results, truth));
+  run.detections = tracker.Detections();
+  return run;
+}
+
+// The anchors are followed through the zoom (their templates sampled through the homography to the
+// predicted pose, point_follower.h) and the detections stay on the detection thread, so the only SIFT
+// frame on the tracker's thread is the first; and still the issue's accuracy, with the focal length
+// followed.
+TEST(Tracker, ZoomIsFollowedWithNoSiftFrameOnTheTrackerThread) {
+  const ZoomRun run = TrackZoom(TrackerOptions{});
+  EXPECT_EQ(run.sift_frames, 1);
+  ExpectIssueTargets(Evaluate(run.results, run.truth));
+}
+
+// ln 1.5 is four steps of klt_max_scale_change (0.1): without re-anchoring, each is a SIFT frame on one
+// thread (or a full-frame detection on the detection thread); re-anchored on the followed points
+// instead, the zoom needs none, at the issue's accuracy.
+TEST(Tracker, ZoomIsReanchoredOnItsFollowedPointsInsteadOfDetected) {
+  for (const bool thread : {false, true}) {
+    for (const bool reanchor : {true, false}) {
+      SCOPED_TRACE(std::string(thread ? "detection thread" : "one thread") +
+                   (reanchor ? ", re-anchoring" : ", detecting"));
+      TrackerOptions options;
+      options.detection_thread = thread;
+      options.klt_reanchor_on_zoom = reanchor;
+      const ZoomRun run = TrackZoom(options);
+      const int zoom_detections = thread ? run.detections.full : run.sift_frames - 1;
+      if (reanchor)
+        EXPECT_EQ(zoom_detections, 0);
+      else
+        EXPECT_GE(zoom_detections, 3);
+      ExpectIssueTargets(Evaluate(run.results, run.truth));
+    }
+  }
 }
 
 TEST(Tracker, PerFrameSiftMeetsTheTargetsToo) {

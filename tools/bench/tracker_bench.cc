@@ -341,6 +341,8 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
     o.klt_max_scale_change = b.tracker.klt_max_scale_change;
     o.min_klt_points = b.tracker.min_klt_points;
     o.klt_followable_anchors = b.tracker.klt_followable_anchors;
+    o.klt_reanchor_on_zoom = b.tracker.klt_reanchor_on_zoom;
+    o.klt_reanchor_min_points = b.tracker.klt_reanchor_min_points;
   }
   o.max_strip_area = b.tracker.max_strip_area;
   if (v.klt) {
@@ -651,6 +653,12 @@ int Run(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--followable-anchors", t.klt_followable_anchors,
                  "ptzmr chooses anchors among the inliers its aligner can follow (tracker.h)")
+      ->capture_default_str();
+  app.add_option("--reanchor", t.klt_reanchor_on_zoom,
+                 "ptzmr re-anchors on its followed points after a zoom instead of detecting (tracker.h)")
+      ->capture_default_str();
+  app.add_option("--reanchor-min-points", t.klt_reanchor_min_points,
+                 "ptzmr re-anchors after a zoom only with at least this many followed inliers")
       ->capture_default_str();
   app.add_option("--min-points", t.min_klt_points, "ptzmr detects again below this many followed points")
       ->capture_default_str();

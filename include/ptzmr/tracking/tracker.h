@@ -13,7 +13,8 @@
 //     i.e. against the map every frame, so it cannot drift far;
 //  3. detections: SIFT, key-rays visible from the frame's pose plus a margin, spatially gated
 //     ratio-test matching, RANSAC. When needed (src/tracking/detection_plan.h): on the whole frame
-//     when the followed points thin out, after a zoom of klt_max_scale_change, when the camera comes
+//     when the followed points thin out, after a zoom of klt_max_scale_change that re-anchoring on the
+//     frame's own followed points (klt_reanchor_on_zoom) cannot serve, when the camera comes
 //     to rest after a move, or on a long safety schedule (sift_every_frames); on the entering strips
 //     only when new content comes into view (panning, zooming out). They run on the detection thread
 //     (the second core; detection_worker.h); its inliers become the next anchor set (a strip
@@ -93,6 +94,15 @@ struct TrackerOptions {
   // beyond klt_max_anchor_scale.
   double klt_max_scale_change = 0.1;
   double klt_max_anchor_scale = 0.4;
+  // Re-anchoring across a zoom: at klt_max_scale_change, the frame's followed inliers become the anchor
+  // set instead (their templates sampled from this frame, at its scale; their positions the followed
+  // ones, so each keeps its detection's SIFT error plus the aligner's small one). It costs one pyramid
+  // where a detection costs a SIFT of the frame (~150 ms at 1280 x 720): on the bench's 18 sequences
+  // 77 SIFT frames become 42 on one thread, with p95 errors no worse (ptzmr_tracker_bench --reanchor).
+  // Only with at least klt_reanchor_min_points inliers: a set from fewer carries a larger error into
+  // every later frame, and a weak view needs new points anyway, so it asks for a detection.
+  bool klt_reanchor_on_zoom = true;
+  int klt_reanchor_min_points = 100;
   // With klt_patch_window_px = 0, the anchor frame is warped only when the warp's linear part (scale,
   // shear from the rotation, ...) differs by more than this from identity, or from the last warp: over a
   // 15 px window 1 % moves the window's edge by 0.07 px, well inside what translation-only LK absorbs.
