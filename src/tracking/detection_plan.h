@@ -8,7 +8,8 @@
 //    frame's size since the last detection asks for SIFT on that side's strip only (plus a border for
 //    SIFT's support), whose features are matched to the key-rays seen there;
 //  - a full-frame detection only when the followed set is weak (fewer than min_klt_points), after a
-//    zoom of klt_max_scale_change (SIFT scales that fit the frame again), when the camera has come to
+//    zoom of klt_max_scale_change that re-anchoring on the followed points cannot serve (fewer than
+//    klt_reanchor_min_points; tracker.h), when the camera has come to
 //    rest after a move (a still view is then posed on fresh SIFT positions, not on LK errors frozen
 //    while moving), on the long safety schedule (sift_every_frames), or when the strips would cover
 //    most of the frame.

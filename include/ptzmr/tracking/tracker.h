@@ -89,9 +89,9 @@ struct TrackerOptions {
   bool klt_forward_backward = false;
   double klt_max_fb_error_px = 0.5;
   // LK follows translation only: across a zoom or turn the anchors' templates (or their frame) are
-  // warped to the predicted pose (point_follower.h). A detection is asked of the detection thread once the
-  // focal length has changed by klt_max_scale_change (|ln f ratio|) since the anchors' frame; anchors go
-  // beyond klt_max_anchor_scale.
+  // warped to the predicted pose (point_follower.h). Once the focal length has changed by
+  // klt_max_scale_change (|ln f ratio|) since the anchors' frame they are re-anchored (below) or a
+  // detection is asked for; anchors go beyond klt_max_anchor_scale.
   double klt_max_scale_change = 0.1;
   double klt_max_anchor_scale = 0.4;
   // Re-anchoring across a zoom: at klt_max_scale_change, the frame's followed inliers become the anchor
