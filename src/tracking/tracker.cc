@@ -343,9 +343,10 @@ struct Tracker::Impl {
       follower.BeginFrame(gray);
       TakeDetection();
       const bool sift_due =
-          follower.empty() || (!worker && (frame_number - last_detection >= options.sift_every_frames ||
-                                           static_cast<int>(follower.num_tracks()) < options.min_klt_points ||
-                                           (prediction && Zoomed(*prediction) && !CanReanchor(follower.num_tracks()))));
+          follower.empty() ||
+          (!worker && (frame_number - last_detection >= options.sift_every_frames ||
+                       static_cast<int>(follower.num_tracks()) < options.min_klt_points ||
+                       (prediction && Zoomed(*prediction) && !CanReanchor(follower.num_tracks()))));
       if (!sift_due) {
         current.clear();
         follower.Follow(prediction, intrinsics, &current);
