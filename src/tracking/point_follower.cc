@@ -342,7 +342,7 @@ void PointFollower::AlignAnchors(const std::optional<PtzPose>& prediction, const
   // The templates were sampled through the prediction's homography: off by d px, they carry the
   // perspective of a d px turn (point_follower_test: 0.015 px median error from the exact prediction,
   // 0.03 px from 6 px off, 0.07 px from 20 px). When the anchors moved that far from it, they are sampled
-  // again through the homography corrected by the similarity of all their shifts, and aligned again.
+  // again through the homography to the pose their shifts correct the prediction to, and aligned again.
   ShiftSimilarity moved(pyramid_[0].size());
   for (std::size_t i = 0; i < anchor_px_.size(); ++i)
     if (aligned_[i].ok)
@@ -350,16 +350,18 @@ void PointFollower::AlignAnchors(const std::optional<PtzPose>& prediction, const
   if (prediction && moved.count() >= kMinProbes) {
     moved.Solve();
     double most = 0.0;
-    for (std::size_t i = 0; i < anchor_px_.size(); ++i)
-      if (aligned_[i].ok)
-        most = std::max(most, std::hypot(moved.Shift(from_px_[i]).x, moved.Shift(from_px_[i]).y));
-    if (moved.finite() && most > kResampleShiftPx) {
-      h = AnchorToFrame(anchor_pose_, CorrectedPose(*prediction, moved, intrinsics), intrinsics);
-      if (h(2, 2) == 0.0)
-        return; // (cannot happen for a correction of a few pixels)
-      templates_.Refresh(anchor_slot_, h, options_.klt_template_drift_px);
+    for (std::size_t i = 0; i < anchor_px_.size(); ++i) {
+      const cv::Point2d shift = moved.Shift(from_px_[i]);
+      most = aligned_[i].ok ? std::max(most, std::hypot(shift.x, shift.y)) : most;
+    }
+    const cv::Matx33d corrected =
+        moved.finite() && most > kResampleShiftPx
+            ? AnchorToFrame(anchor_pose_, CorrectedPose(*prediction, moved, intrinsics), intrinsics)
+            : cv::Matx33d::zeros();
+    if (corrected(2, 2) != 0.0) { // (zero: no second pass)
+      templates_.Refresh(anchor_slot_, corrected, options_.klt_template_drift_px);
       for (std::size_t i = 0; i < anchor_px_.size(); ++i)
-        from_px_[i] = Apply(h, anchor_px_[i]);
+        from_px_[i] = Apply(corrected, anchor_px_[i]);
       next_ = from_px_;
       AlignFromProbes();
     }
