@@ -20,41 +20,6 @@ std::size_t PyramidBytes(const std::vector<cv::Mat>& pyramid) {
     n += MatBytes(level);
   return n;
 }
-
-// Shifts of aligned points from their starts, fitted by a similarity about the frame's centre (a
-// prediction's errors: a turn shifts every point alike, a zoom radially, a roll about the centre).
-// Unknowns: shift x, y, and scale and rotation per 1000 px from the centre (a balanced system).
-class ShiftSimilarity {
-public:
-  explicit ShiftSimilarity(cv::Size frame) : cx_(0.5 * frame.width), cy_(0.5 * frame.height) {}
-  void Add(cv::Point2f start, cv::Point2f end) {
-    const cv::Point2f d = end - start;
-    const Eigen::Vector4d rx = RowX(start), ry = RowY(start);
-    normal_ += rx * rx.transpose() + ry * ry.transpose();
-    rhs_ += rx * static_cast<double>(d.x) + ry * static_cast<double>(d.y);
-    ++count_;
-  }
-  std::size_t count() const { return count_; }
-  void Solve() { fit_ = normal_.ldlt().solve(rhs_); }
-  void Clear() { fit_.setZero(); }
-  bool finite() const { return fit_.allFinite(); }
-  // The fitted shift at p.
-  cv::Point2d Shift(cv::Point2f p) const { return {RowX(p).dot(fit_), RowY(p).dot(fit_)}; }
-  double scale() const { return 1.0 + fit_[2] * 1e-3; } // of the image about the centre
-
-private:
-  Eigen::Vector4d RowX(cv::Point2f p) const {
-    return {1, 0, (static_cast<double>(p.x) - cx_) * 1e-3, -(static_cast<double>(p.y) - cy_) * 1e-3};
-  }
-  Eigen::Vector4d RowY(cv::Point2f p) const {
-    return {0, 1, (static_cast<double>(p.y) - cy_) * 1e-3, (static_cast<double>(p.x) - cx_) * 1e-3};
-  }
-  double cx_, cy_;
-  Eigen::Matrix4d normal_ = Eigen::Matrix4d::Zero();
-  Eigen::Vector4d rhs_ = Eigen::Vector4d::Zero();
-  Eigen::Vector4d fit_ = Eigen::Vector4d::Zero();
-  std::size_t count_ = 0;
-};
 } // namespace
 
 void BuildKltPyramid(const cv::Mat& gray, const TrackerOptions& options, std::vector<cv::Mat>* out,
@@ -286,36 +251,6 @@ void PointFollower::StartPositions(const std::vector<int>& ids, const std::vecto
   }
 }
 
-namespace {
-// The pose whose view puts the prediction's centre pixel where the anchors' shifts moved it, zoomed by
-// their scale: one Newton step on pan and tilt (numerical Jacobian of the projection; the shift is a few
-// pixels), the focal length times the scale (a zoom scales the image about the principal point).
-PtzPose CorrectedPose(const PtzPose& prediction, const ShiftSimilarity& fit,
-                      const CameraIntrinsics& intrinsics) {
-  const cv::Point2f centre(static_cast<float>(intrinsics.cx), static_cast<float>(intrinsics.cy));
-  const cv::Point2d shift = fit.Shift(centre);
-  const Eigen::Vector2d c(intrinsics.cx, intrinsics.cy), target = c + Eigen::Vector2d(shift.x, shift.y);
-  const Eigen::Vector3d ray = PixelToRayInMount(c, prediction, intrinsics);
-  constexpr double kStepRad = 1e-6;
-  PtzPose pan = prediction, tilt = prediction;
-  pan.pan_rad += kStepRad;
-  tilt.tilt_rad += kStepRad;
-  Eigen::Matrix2d j;
-  j.col(0) = (ProjectRayInMount(ray, pan, intrinsics).pixel - c) / kStepRad;
-  j.col(1) = (ProjectRayInMount(ray, tilt, intrinsics).pixel - c) / kStepRad;
-  const Eigen::Vector2d step =
-      j.fullPivLu().solve(target - ProjectRayInMount(ray, prediction, intrinsics).pixel);
-  PtzPose out = prediction;
-  if (step.allFinite()) {
-    out.pan_rad += step.x();
-    out.tilt_rad += step.y();
-  }
-  if (std::isfinite(fit.scale()) && fit.scale() > 0.5 && fit.scale() < 2.0)
-    out.focal_px *= fit.scale();
-  return out;
-}
-} // namespace
-
 void PointFollower::AlignAnchors(const std::optional<PtzPose>& prediction, const CameraIntrinsics& intrinsics,
                                  Correspondences* out) {
   kept_.assign(anchor_px_.size(), 0);
@@ -339,33 +274,6 @@ void PointFollower::AlignAnchors(const std::optional<PtzPose>& prediction, const
   // frame's content: the map's own error), the prediction's error moves them all alike.
   next_ = from_px_;
   AlignFromProbes();
-  // The templates were sampled through the prediction's homography: off by d px, they carry the
-  // perspective of a d px turn (point_follower_test: 0.015 px median error from the exact prediction,
-  // 0.03 px from 6 px off, 0.07 px from 20 px). When the anchors moved that far from it, they are sampled
-  // again through the homography to the pose their shifts correct the prediction to, and aligned again.
-  ShiftSimilarity moved(pyramid_[0].size());
-  for (std::size_t i = 0; i < anchor_px_.size(); ++i)
-    if (aligned_[i].ok)
-      moved.Add(from_px_[i], aligned_[i].position);
-  if (prediction && moved.count() >= kMinProbes) {
-    moved.Solve();
-    double most = 0.0;
-    for (std::size_t i = 0; i < anchor_px_.size(); ++i) {
-      const cv::Point2d shift = moved.Shift(from_px_[i]);
-      most = aligned_[i].ok ? std::max(most, std::hypot(shift.x, shift.y)) : most;
-    }
-    const cv::Matx33d corrected =
-        moved.finite() && most > kResampleShiftPx
-            ? AnchorToFrame(anchor_pose_, CorrectedPose(*prediction, moved, intrinsics), intrinsics)
-            : cv::Matx33d::zeros();
-    if (corrected(2, 2) != 0.0) { // (zero: no second pass)
-      templates_.Refresh(anchor_slot_, corrected, options_.klt_template_drift_px);
-      for (std::size_t i = 0; i < anchor_px_.size(); ++i)
-        from_px_[i] = Apply(corrected, anchor_px_[i]);
-      next_ = from_px_;
-      AlignFromProbes();
-    }
-  }
   for (std::size_t i = 0; i < anchor_px_.size(); ++i) {
     const PatchAlignResult& a = aligned_[i];
     const Eigen::Vector2d p(a.position.x, a.position.y);
@@ -392,24 +300,44 @@ void PointFollower::AlignFromProbes() {
     probe_start_.push_back(next_[i]);
   }
   templates_.Align(probe_which_, probe_start_, pyramid_, &probe_result_);
-  // Their shifts from the starts, fitted by a similarity (ShiftSimilarity): when every probe lies within
-  // kOneLevelPx (kTwoLevelsPx) of the fit, level 0 (0 and 1) reaches each point from its start moved by
-  // the fit, and the coarse levels' iterations and templates are skipped.
-  ShiftSimilarity fit(pyramid_[0].size());
-  for (std::size_t j = 0; j < probes; ++j)
-    if (probe_result_[j].ok)
-      fit.Add(probe_start_[j], probe_result_[j].position);
+  // Their shifts from the starts, fitted by a similarity about the frame's centre (the prediction's
+  // errors: a turn shifts every point alike, a zoom radially, a roll about the centre): when every probe
+  // lies within kOneLevelPx (kTwoLevelsPx) of the fit, level 0 (0 and 1) reaches each point from its
+  // start moved by the fit, and the coarse levels' iterations and templates are skipped.
+  Eigen::Matrix4d normal = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
+  // Unknowns: shift x, y, and scale and rotation per 1000 px from the centre (a balanced system).
+  const double cx = 0.5 * pyramid_[0].cols, cy = 0.5 * pyramid_[0].rows;
+  const auto row_x = [&](cv::Point2f p) {
+    return Eigen::Vector4d(1, 0, (static_cast<double>(p.x) - cx) * 1e-3,
+                           -(static_cast<double>(p.y) - cy) * 1e-3);
+  };
+  const auto row_y = [&](cv::Point2f p) {
+    return Eigen::Vector4d(0, 1, (static_cast<double>(p.y) - cy) * 1e-3,
+                           (static_cast<double>(p.x) - cx) * 1e-3);
+  };
+  std::size_t used = 0;
+  for (std::size_t j = 0; j < probes; ++j) {
+    if (!probe_result_[j].ok)
+      continue;
+    const cv::Point2f d = probe_result_[j].position - probe_start_[j];
+    const Eigen::Vector4d rx = row_x(probe_start_[j]), ry = row_y(probe_start_[j]);
+    normal += rx * rx.transpose() + ry * ry.transpose();
+    rhs += rx * static_cast<double>(d.x) + ry * static_cast<double>(d.y);
+    ++used;
+  }
   int levels = 0; // all
-  if (fit.count() >= kMinProbes) {
-    fit.Solve();
+  Eigen::Vector4d fit = Eigen::Vector4d::Zero();
+  if (used >= kMinProbes) {
+    fit = normal.ldlt().solve(rhs);
     double worst = 0.0, moved = 0.0;
     for (std::size_t j = 0; j < probes; ++j) {
       if (!probe_result_[j].ok)
         continue;
       const cv::Point2f d = probe_result_[j].position - probe_start_[j];
-      const cv::Point2d f = fit.Shift(probe_start_[j]);
-      worst = std::max(worst, std::hypot(static_cast<double>(d.x) - f.x, static_cast<double>(d.y) - f.y));
-      moved = std::max(moved, std::hypot(f.x, f.y));
+      const double fx = row_x(probe_start_[j]).dot(fit), fy = row_y(probe_start_[j]).dot(fit);
+      worst = std::max(worst, std::hypot(static_cast<double>(d.x) - fx, static_cast<double>(d.y) - fy));
+      moved = std::max(moved, std::hypot(fx, fy));
     }
     // A prediction off by more than kMaxShortcutShiftPx (frames dropped or late, a sudden move) is where
     // a view of repeated structure can hold a consistent wrong shift: every anchor then goes through
@@ -419,14 +347,14 @@ void PointFollower::AlignFromProbes() {
     levels = worst < kOneLevelPx ? 1 : worst < kTwoLevelsPx ? 2 : 0;
   }
   if (levels == 0)
-    fit.Clear();
+    fit.setZero();
   rest_which_.clear();
   rest_start_.clear();
   for (std::size_t i = 0; i < n; ++i) {
     if (!is_probe_[i]) {
       rest_which_.push_back(anchor_slot_[i]);
-      const cv::Point2d f = fit.Shift(next_[i]);
-      rest_start_.push_back(next_[i] + cv::Point2f(static_cast<float>(f.x), static_cast<float>(f.y)));
+      rest_start_.push_back(next_[i] + cv::Point2f(static_cast<float>(row_x(next_[i]).dot(fit)),
+                                                   static_cast<float>(row_y(next_[i]).dot(fit))));
     }
   }
   templates_.Align(rest_which_, rest_start_, pyramid_, &rest_result_, levels);

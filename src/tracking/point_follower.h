@@ -120,8 +120,6 @@ private:
   std::vector<PatchAlignResult> aligned_;
   static constexpr std::size_t kProbes = 24, kMinProbes = 8;
   static constexpr double kOneLevelPx = 0.75, kTwoLevelsPx = 1.5, kMaxShortcutShiftPx = 2.0;
-  // Anchors moved farther than this from the prediction are sampled and aligned again (AlignAnchors).
-  static constexpr double kResampleShiftPx = 1.0;
   std::vector<int> probe_which_, rest_which_;
   std::vector<cv::Point2f> probe_start_, rest_start_;
   std::vector<PatchAlignResult> probe_result_, rest_result_;

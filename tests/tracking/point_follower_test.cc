@@ -92,10 +92,12 @@ PtzPose Predicted(double dpan_px, double dtilt_px) {
 
 // From the exact prediction the anchors land at their true projections within the aligner's own error on
 // a rendered pair (patch_aligner_test). From a prediction 0.3 or 1.2 px off, AlignFromProbes' shortcut
-// (level 0, or levels 0 and 1, from the probes' similarity fit) must do as well; from 2.5 px off and
-// more every level runs. Templates sampled through a homography d px off carry the perspective of a
-// d px turn (before AlignAnchors sampled them again from the corrected pose: median 0.032 px from 6 px
-// off, 0.074 px from 20 px); sampled again, the anchors are as well placed as from the exact prediction.
+// (level 0, or levels 0 and 1, from the probes' similarity fit) must do as well; from 2.5 px off (beyond
+// the shortcut's 2 px) every level runs. The templates are sampled through the PREDICTED homography, so
+// a prediction off by δ deforms them by the perspective of a δ turn (1 % of scale at the frame's edge
+// for 6 px here): the error grows with δ, whatever the path. (Sampling them again from the pose the
+// anchors found, a second pass, brought 20 px to 0.016 px here; but in the RTSP reconnection test under
+// load it made a first pass locked on a repeated structure's neighbour a lasting wrong lock: not done.)
 TEST(PointFollower, AnchorsReachTheirTrueProjectionsFromGoodAndBadPredictions) {
   const Followed exact = Follow(GetViews().b);
   ASSERT_GE(exact.points.size(), GetViews().map.size() / 3); // the sky's anchors are featureless
@@ -109,9 +111,14 @@ TEST(PointFollower, AnchorsReachTheirTrueProjectionsFromGoodAndBadPredictions) {
     const Followed f = Follow(Predicted(off_px, -0.4 * off_px));
     const double m = Quantile(f.error_px, 0.5), q = Quantile(f.error_px, 0.9);
     std::printf("off %.1f px: %zu followed, error median %.4f p90 %.4f px\n", off_px, f.points.size(), m, q);
-    EXPECT_EQ(f.points.size(), exact.points.size());
-    EXPECT_LT(m, median + 0.006);
-    EXPECT_LT(q, p90 + 0.01);
+    if (off_px <= 2.5) { // the same points, as well placed
+      EXPECT_EQ(f.points.size(), exact.points.size());
+      EXPECT_LT(m, median + 0.005 * off_px);
+      EXPECT_LT(q, p90 + 0.005 * off_px);
+    } else { // followed still, within a tenth of a pixel
+      EXPECT_GE(f.points.size(), exact.points.size() * 9 / 10);
+      EXPECT_LT(m, 0.1);
+    }
   }
 }
 
