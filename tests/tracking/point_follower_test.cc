@@ -2,8 +2,8 @@
 // anchors of a view at pose A, each on a key-ray of its own, followed into a view at pose B (a turn and
 // a 3 % zoom) from predictions off by a fraction of a pixel, by a few pixels and by many. A small error
 // takes AlignFromProbes' shortcut (the probes' similarity fit moves the other anchors, which are then
-// aligned at full resolution only); a large one sends every anchor through every level. Both must
-// reach the true projections, and the same points.
+// aligned at full resolution only); a large one sends every anchor through every level. Up to 2.5 px
+// off, the same points must reach their true projections as well as from the exact prediction.
 #include "../../src/tracking/point_follower.h" // tracker internals
 #include "ptzmr/geometry/camera.h"
 #include "ptzmr/map/keyray_map.h"
