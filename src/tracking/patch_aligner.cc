@@ -339,11 +339,9 @@ void PatchTemplates::Align(const std::vector<int>& which, const std::vector<cv::
       if (state == kStale) { // first use of this level since the anchor's homography was set
         state = SampleLevel(k, l, ws) ? kSampled : kNone;
         if (state == kSampled) {
-          for (const std::vector<float>* a : {&ws->templ, &ws->gx, &ws->gy, &ws->anchor_weight}) {
-            std::copy(a->begin(), a->end(), at);
-            at += n;
-          }
-          at -= 4 * n;
+          float* to = at;
+          for (const std::vector<float>* a : {&ws->templ, &ws->gx, &ws->gy, &ws->anchor_weight})
+            to = std::copy(a->begin(), a->end(), to);
         }
       }
       if (state != kSampled)

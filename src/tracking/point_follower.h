@@ -124,7 +124,6 @@ private:
   std::vector<cv::Point2f> probe_start_, rest_start_;
   std::vector<PatchAlignResult> probe_result_, rest_result_;
   std::vector<char> is_probe_;
-  std::vector<float> shift_x_, shift_y_;
   // Chain: the previous frame's inliers.
   std::vector<cv::Point2f> track_px_;
   std::vector<int> track_ids_;

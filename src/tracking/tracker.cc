@@ -199,8 +199,8 @@ struct Tracker::Impl {
     return detection_focal_px > 0 &&
            std::abs(std::log(pose.focal_px / detection_focal_px)) > options.klt_max_scale_change;
   }
-  bool CanReanchor(std::size_t followed_inliers) const {
-    return options.klt_reanchor_on_zoom && options.use_klt &&
+  bool CanReanchor(std::size_t followed_inliers) const { // (on the KLT path only)
+    return options.klt_reanchor_on_zoom &&
            static_cast<int>(followed_inliers) >= options.klt_reanchor_min_points;
   }
   // After a zoom: this frame's followed inliers (`current`, kept by SeedTracks) become the anchor set.

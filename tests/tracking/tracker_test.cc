@@ -283,9 +283,9 @@ ZoomRun TrackZoom(const TrackerOptions& options) {
 }
 
 // The anchors are followed through the zoom (their templates sampled through the homography to the
-// predicted pose, point_follower.h) and the detections stay on the detection thread, so the only SIFT
-// frame on the tracker's thread is the first; and still the accuracy, with the focal length
-// followed.
+// predicted pose, point_follower.h; re-anchored at each 10 %, or detected on the detection thread), so
+// the only SIFT frame on the tracker's thread is the first; and still the accuracy, with the focal
+// length followed.
 TEST(Tracker, ZoomIsFollowedWithNoSiftFrameOnTheTrackerThread) {
   const ZoomRun run = TrackZoom(TrackerOptions{});
   EXPECT_EQ(run.sift_frames, 1);
