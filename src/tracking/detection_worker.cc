@@ -1,5 +1,6 @@
 #include "detection_worker.h"
 
+#include "anchor_rays.h"
 #include "detection_plan.h"
 #include "point_follower.h"
 
@@ -169,6 +170,7 @@ DetectionResult DetectionWorker::Detect(const DetectionJob& job) {
   r.frame = job.frame;
   r.gray = job.gray;
   r.pose = job.pose;
+  r.job_pose = job.pose;
   // The new SIFT matches (the whole frame, or the entering strips only), then the followed points of
   // the job's frame with them: all are solved together and the inliers become the next anchor set.
   Correspondences matches;
@@ -193,6 +195,10 @@ DetectionResult DetectionWorker::Detect(const DetectionJob& job) {
                                                     options_.estimate, job.pose.focal_px);
     r.ok = e.success && e.ransac.num_inliers >= options_.min_inliers;
     if (r.ok) {
+      r.rays_pose =
+          options_.klt_fix_anchor_rays
+              ? FollowablePose(job.gray, options_, r.inliers, e.ransac.inlier_mask, e.pose, job.intrinsics)
+              : e.pose;
       std::vector<char> mask = e.ransac.inlier_mask;
       KeepFollowable(job.gray, options_, r.inliers, &mask);
       KeepSpread(mask, options_.max_klt_points, job.gray.size(), &r.inliers);

@@ -89,7 +89,9 @@ struct DetectionResult {
   cv::Mat gray;
   std::vector<cv::Mat> pyramid; // KLT pyramid of gray (built here, off the tracker's thread)
   Correspondences inliers;      // pixels of the job's frame
-  PtzPose pose;                 // the job's pose
+  PtzPose pose;                 // the job's frame posed by the detection (all its inliers)
+  PtzPose job_pose;             // ... and by the tracker when it submitted the job
+  PtzPose rays_pose;            // ... and on its followable inliers, to fix the rays at (anchor_rays.h)
   double seconds = 0.0;         // detection thread CPU time
 };
 

@@ -1,5 +1,6 @@
 #include "ptzmr/tracking/tracker.h"
 
+#include "anchor_rays.h"
 #include "detection_plan.h"
 #include "detection_worker.h"
 #include "frame_checks.h"
@@ -69,6 +70,8 @@ struct Tracker::Impl {
   cv::Mat gray_buffer;
   tracking_internal::PointFollower follower;
   double detection_focal_px = 0.0; // focal length at the last detection (SIFT frame or job)
+  // The rays the anchor set is posed on, fixed when it is made (anchor_rays.h).
+  tracking_internal::AnchorRays anchor_rays;
 
   // Detection thread and the frame its job was submitted at.
   std::unique_ptr<tracking_internal::DetectionWorker> worker;
@@ -89,8 +92,13 @@ struct Tracker::Impl {
       worker = std::make_unique<tracking_internal::DetectionWorker>(map, options);
   }
 
+  // A detection farther than this from the old anchors' pose of its frame is not fused with it (Fused):
+  // 10x per-frame SIFT's p95 error on ptzmr_tracker_bench (0.002 deg at f = 1300 px is 0.045 px).
+  static constexpr double kMaxLinkPx = 0.5;
+
   void ResetTracks() {
     follower.Reset();
+    anchor_rays.Reset();
     if (worker)
       worker->Discard();
   }
@@ -188,6 +196,7 @@ struct Tracker::Impl {
     tracking_internal::DetectionResult r = worker->Take();
     if (r.ok && r.gray.size() == frame_size) {
       coverage_from_next = true;
+      FixRays(r.inliers, Fused(r.job_pose, r.rays_pose).AddedTo(r.rays_pose));
       follower.SetAnchors(std::move(r.gray), std::move(r.pyramid), r.inliers, r.pose);
     }
   }
@@ -203,10 +212,25 @@ struct Tracker::Impl {
     return options.klt_reanchor_on_zoom &&
            static_cast<int>(followed_inliers) >= options.klt_reanchor_min_points;
   }
+  // A new anchor set's rays: its pixels back-projected at pose (anchor_rays.h).
+  void FixRays(const Correspondences& anchors, const PtzPose& pose) {
+    if (options.klt_fix_anchor_rays)
+      anchor_rays.Fix(anchors, pose, intrinsics);
+  }
+  // A detection's anchors replace a set that posed the same frame at old: the shift from the detection's
+  // pose that holds the new set a fraction 1 - klt_detection_weight of the way back to old. None when
+  // they disagree by more than kMaxLinkPx (a wrong lock on either side would be spread).
+  tracking_internal::PoseDelta Fused(const PtzPose& old, const PtzPose& detected) const {
+    const tracking_internal::PoseDelta d = tracking_internal::PoseDelta::Between(old, detected);
+    if (!(d.Pixels(detected.focal_px, frame_size.width) <= kMaxLinkPx))
+      return {};
+    return d.Scaled(1.0 - options.klt_detection_weight);
+  }
   // After a zoom: this frame's followed inliers (`current`, kept by SeedTracks) become the anchor set.
   void ReanchorAfterZoom(const cv::Mat& gray, const PtzPose& pose) {
     if (!Zoomed(pose) || !CanReanchor(current.size()))
       return;
+    FixRays(current, pose);
     follower.SetAnchorsFromCurrent(gray, current, pose);
     detection_focal_px = pose.focal_px; // (not the strips' coverage: no new content came with it)
   }
@@ -231,7 +255,7 @@ struct Tracker::Impl {
     if (worker->pending())
       return;
     const bool weak = static_cast<int>(current.size()) < options.min_klt_points;
-    const bool safety = frame_number - last_full_detection >= options.sift_every_frames;
+    const bool safety = frame_number - last_full_detection >= options.thread_sift_every_frames;
     // Come to rest after a move: the points followed through it (re-anchored with the strips, warped
     // across the zoom) are replaced by a fresh detection, so a still camera is posed on SIFT positions
     // of its own view as per-frame SIFT would be, not on errors frozen while moving.
@@ -280,9 +304,12 @@ struct Tracker::Impl {
     return r;
   }
 
-  TrackerFrameResult Succeed(const Solve& s, double t_s, bool sift_frame, bool relocalized) {
+  // reported: the pose to report instead of s.pose (a SIFT frame's: the one its anchors' rays are fixed
+  // at).
+  TrackerFrameResult Succeed(const Solve& s, double t_s, bool sift_frame, bool relocalized,
+                             const std::optional<PtzPose>& reported = std::nullopt) {
     TrackerFrameResult r;
-    r.pose = s.pose;
+    r.pose = reported.value_or(s.pose);
     r.status = PoseStatus::kTracked;
     r.inliers = s.inliers;
     r.covariance = s.covariance;
@@ -296,7 +323,16 @@ struct Tracker::Impl {
   }
 
   // A tracked SIFT frame: its inliers become the anchor set and the points followed frame to frame.
-  TrackerFrameResult SucceedSift(const Solve& s, const cv::Mat& gray, double t_s, bool relocalized) {
+  // old_anchors_pose: this frame posed by the old anchors, when they could (fused with s: Fused).
+  TrackerFrameResult SucceedSift(const Solve& s, const cv::Mat& gray, double t_s, bool relocalized,
+                                 const std::optional<PtzPose>& old_anchors_pose) {
+    // The pose its anchors' rays are fixed at, and reported (anchor_rays.h).
+    PtzPose fixed = s.pose;
+    if (options.use_klt && options.klt_fix_anchor_rays) {
+      fixed = tracking_internal::FollowablePose(gray, options, current, s.inlier_mask, s.pose, intrinsics);
+      if (old_anchors_pose && !relocalized)
+        fixed = Fused(*old_anchors_pose, fixed).AddedTo(fixed);
+    }
     Solve followed = s; // the anchors: inliers the aligner can follow (point_follower.h)
     tracking_internal::KeepFollowable(gray, options, current, &followed.inlier_mask);
     SeedTracks(followed);
@@ -305,10 +341,11 @@ struct Tracker::Impl {
     moved_since_full = false;
     coverage_from_next = true;
     if (options.use_klt) {
+      FixRays(current, fixed);
       follower.SetAnchorsFromCurrent(gray, current, s.pose);
       follower.EndFrame(true);
     }
-    return Succeed(s, t_s, true, relocalized);
+    return Succeed(s, t_s, true, relocalized, fixed);
   }
 
   TrackerFrameResult TrackFrame(const cv::Mat& image, double t_s) {
@@ -338,7 +375,9 @@ struct Tracker::Impl {
 
     // Fast path: follow the anchors and the previous inliers. SIFT on this thread only when nothing
     // else can pose the frame (nothing to follow, or the followed points give no pose), or as the
-    // scheduled detection without a detection thread.
+    // scheduled detection without a detection thread (the anchors are then followed still, for their
+    // pose of the frame to fuse with the SIFT frame's: Fused).
+    std::optional<PtzPose> old_anchors_pose;
     if (options.use_klt) {
       follower.BeginFrame(gray);
       TakeDetection();
@@ -347,11 +386,14 @@ struct Tracker::Impl {
           (!worker && (frame_number - last_detection >= options.sift_every_frames ||
                        static_cast<int>(follower.num_tracks()) < options.min_klt_points ||
                        (prediction && Zoomed(*prediction) && !CanReanchor(follower.num_tracks()))));
-      if (!sift_due) {
+      if (!follower.empty() && (!sift_due || options.klt_fix_anchor_rays)) {
         current.clear();
         follower.Follow(prediction, intrinsics, &current);
+        anchor_rays.Substitute(&current);
         const Solve s = SolvePose(prediction);
-        if (s.ok) {
+        if (s.ok && sift_due)
+          old_anchors_pose = s.pose;
+        if (s.ok && !sift_due) {
           SeedTracks(s);
           ReanchorAfterZoom(gray, s.pose);
           MaybeSubmitDetection(gray, s.pose);
@@ -381,7 +423,7 @@ struct Tracker::Impl {
                                       gated, &visible, &predicted_px, &current);
       const Solve s = SolvePose(prediction);
       if (s.ok)
-        return SucceedSift(s, gray, t_s, false);
+        return SucceedSift(s, gray, t_s, false, old_anchors_pose);
     }
     // Relocalise: no pose yet, after a gap, or failed twice in a row (a single bad match set is more
     // likely than a prediction far off).
@@ -391,7 +433,7 @@ struct Tracker::Impl {
       tracking_internal::MatchGlobal(map, *global_index, features, &current);
       const Solve s = SolvePose(std::nullopt);
       if (s.ok)
-        return SucceedSift(s, gray, t_s, true);
+        return SucceedSift(s, gray, t_s, true, std::nullopt);
     }
     follower.EndFrame(false);
     return Fail(prediction, t_s, "too few consistent matches");

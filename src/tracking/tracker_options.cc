@@ -22,11 +22,14 @@ void TrackerOptions::Check() const {
   Require(klt_max_scale_change > 0 && klt_max_anchor_scale >= klt_max_scale_change,
           "tracker: KLT scale changes must be positive, the anchors' at least the detection's");
   Require(klt_reanchor_min_points >= min_inliers, "tracker: re-anchoring needs at least min_inliers points");
+  Require(klt_detection_weight > 0 && klt_detection_weight <= 1,
+          "tracker: the detection weight must be in (0, 1]");
   Require(klt_max_gap_s > 0, "tracker: KLT time gap must be positive");
   Require(klt_warp_tolerance >= 0, "tracker: KLT warp tolerance must be >= 0");
   Require(klt_iterations >= 1, "tracker: KLT iterations must be positive");
   Require(klt_max_fb_error_px > 0, "tracker: KLT forward-backward error must be positive");
-  Require(sift_every_frames >= 1, "tracker: SIFT every N frames needs N >= 1");
+  Require(sift_every_frames >= 1 && thread_sift_every_frames >= 1,
+          "tracker: SIFT every N frames needs N >= 1");
   Require(strip_trigger > 0 && strip_trigger < 1, "tracker: strip trigger must be in (0, 1)");
   Require(max_strip_area > 0 && max_strip_area <= 1, "tracker: max strip area must be in (0, 1]");
   Require(min_klt_points >= min_inliers && max_klt_points >= min_klt_points,

@@ -168,17 +168,21 @@ TEST(Tracker, DetectionThreadIsDeterministic) {
   EXPECT_EQ(sift_frames, 1); // the first frame (relocalisation); the rest on the detection thread
 }
 
-// Detect when needed: a still camera asks for no detection after its first frame (the old schedule
-// detected every 10 frames).
-TEST(Tracker, StillCameraAsksForNoDetection) {
+// Detect when needed: a still camera asks for no detection after its first frame but the safety
+// schedule's (every thread_sift_every_frames: one in 40 frames; the old schedule detected every 10).
+TEST(Tracker, StillCameraAsksOnlyForTheSafetyDetections) {
   const Scene& s = GetScene();
   const PtzPose still = PtzPose::FromDegrees(-0.3, -5.6, 638.0);
   const cv::Mat frame = RenderView(s.panorama, still, s.camera);
-  Tracker tracker(s.map, s.camera, TrackerOptions{});
-  for (int i = 0; i < 40; ++i)
-    ASSERT_EQ(tracker.Track(frame, i / kFps).status, PoseStatus::kTracked) << i;
-  EXPECT_EQ(tracker.Detections().full, 0);
-  EXPECT_EQ(tracker.Detections().strips, 0);
+  for (const int every : {25, 1000}) {
+    TrackerOptions options;
+    options.thread_sift_every_frames = every;
+    Tracker tracker(s.map, s.camera, options);
+    for (int i = 0; i < 40; ++i)
+      ASSERT_EQ(tracker.Track(frame, i / kFps).status, PoseStatus::kTracked) << i;
+    EXPECT_EQ(tracker.Detections().full, every == 25 ? 1 : 0) << every;
+    EXPECT_EQ(tracker.Detections().strips, 0) << every;
+  }
 }
 
 // Detect only where needed: a steady pan brings new content in on one side; it is detected on that
@@ -187,7 +191,9 @@ TEST(Tracker, PanIsDetectedOnTheEnteringStripOnly) {
   const Scene& s = GetScene();
   std::vector<PtzPose> truth;
   std::vector<TrackerFrameResult> results;
-  Tracker tracker(s.map, s.camera, TrackerOptions{});
+  TrackerOptions options;
+  options.thread_sift_every_frames = 1000; // (the safety schedule aside)
+  Tracker tracker(s.map, s.camera, options);
   for (int i = 0; i < 48; ++i) { // 0.5 deg (5.2 px) per frame: 40 % of the width in all
     truth.push_back(PtzPose::FromDegrees(-20.0 + 0.5 * i, -6.0, 600.0));
     results.push_back(tracker.Track(RenderView(s.panorama, truth.back(), s.camera), i / kFps));
@@ -303,6 +309,7 @@ TEST(Tracker, ZoomIsReanchoredOnItsFollowedPointsInsteadOfDetected) {
       TrackerOptions options;
       options.detection_thread = thread;
       options.klt_reanchor_on_zoom = reanchor;
+      options.thread_sift_every_frames = 1000; // (the safety schedule aside)
       const ZoomRun run = TrackZoom(options);
       const int zoom_detections = thread ? run.detections.full : run.sift_frames - 1;
       if (reanchor)

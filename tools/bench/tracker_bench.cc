@@ -28,6 +28,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <opencv2/videoio.hpp>
+#include <random>
 #include <set>
 #include <string>
 #include <unistd.h>
@@ -72,6 +73,8 @@ struct BenchOptions {
   std::vector<unsigned> seeds = {9, 5, 7};
   int long_frames = 3000;
   bool baselines = true, sweep = false;
+  bool only_a = false;      // of the baselines, (a) only
+  bool fixed_start = false; // every seed starts at the same pose (before per-seed starts)
   std::string dump_path;
   TrackerOptions tracker; // ptzmr's settings from the command line
 
@@ -133,6 +136,21 @@ Sequence MakeSequence(const cv::Mat& pano, const CameraIntrinsics& cam, const Co
                                                  std::to_string(s.images.size()) + " frames of " +
                                                  std::to_string(frames));
   return s;
+}
+
+// The law with a start pose of its own for this seed, inside its box (5 deg and 5 % of focal length in
+// from its edges): sequences that all start at one pose share its first frames' error (a static start
+// is posed the same in every one), so their pooled figures would rest on one draw.
+CommandedMoveOptions SeedStart(CommandedMoveOptions law, unsigned seed) {
+  std::mt19937 rng(seed * 7919u + 17u);
+  const auto uniform = [&](double lo, double hi) {
+    return std::uniform_real_distribution<double>(lo, hi)(rng);
+  };
+  law.start_pan_deg = uniform(law.pan_min_deg + 5.0, law.pan_max_deg - 5.0);
+  law.start_tilt_deg = uniform(law.tilt_min_deg + 5.0, law.tilt_max_deg - 5.0);
+  law.start_focal_px =
+      std::exp(uniform(std::log(law.focal_min_px * 1.05), std::log(law.focal_max_px / 1.05)));
+  return law;
 }
 
 // All seeds' frames, in order: the rows' poses line up with these.
@@ -313,6 +331,8 @@ std::vector<Variant> MakeVariants(const BenchOptions& b) {
   };
   if (b.baselines) { // the ratios' reference; ptzmr's anchors followed the other way (tracker.h)
     variants.insert(variants.begin() + 1, Variant{"(a) per-frame SIFT (paper's method)", false, false});
+  }
+  if (b.baselines && !b.only_a) {
     variants.push_back({"ptzmr, cv LK on the warped frame", true, true, 15, t.max_klt_points,
                         t.klt_iterations, t.klt_forward_backward, 0});
   }
@@ -334,6 +354,7 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
   o.use_klt = v.klt;
   o.detection_thread = v.thread;
   o.sift_every_frames = b.tracker.sift_every_frames;
+  o.thread_sift_every_frames = b.tracker.thread_sift_every_frames;
   o.strip_trigger = b.tracker.strip_trigger;
   if (v.klt) { // the options given apply to every row of ptzmr
     o.klt_template_drift_px = b.tracker.klt_template_drift_px;
@@ -343,6 +364,8 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
     o.klt_followable_anchors = b.tracker.klt_followable_anchors;
     o.klt_reanchor_on_zoom = b.tracker.klt_reanchor_on_zoom;
     o.klt_reanchor_min_points = b.tracker.klt_reanchor_min_points;
+    o.klt_fix_anchor_rays = b.tracker.klt_fix_anchor_rays;
+    o.klt_detection_weight = b.tracker.klt_detection_weight;
   }
   o.max_strip_area = b.tracker.max_strip_area;
   if (v.klt) {
@@ -365,6 +388,7 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
   std::vector<bool> sift_flags;
   std::vector<PtzPose> poses;
   std::vector<bool> ok;
+  std::vector<int> inliers;
   for (std::size_t i = 0; i < s.images.size(); ++i) {
     const double c = ThreadCpuSeconds();
     const TrackerFrameResult r = t.Track(s.images[i], static_cast<double>(i) / 25.0);
@@ -372,6 +396,7 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
     sift_flags.push_back(r.sift_frame);
     poses.push_back(r.pose);
     ok.push_back(r.status == PoseStatus::kTracked);
+    inliers.push_back(r.inliers);
   }
   row->ms += 1e3 * Since(t0);
   row->cpu_ms += 1e3 * (ThreadCpuSeconds() - cpu0);
@@ -388,13 +413,13 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
   if (!dump_file.empty()) {
     std::ofstream dump(dump_file);
     dump << "frame,sift,tracked,cpu_ms,true_pan_deg,true_tilt_deg,true_focal_px,dpan_deg,dtilt_deg,dfocal_"
-            "pct\n";
+            "pct,inliers\n";
     for (std::size_t i = 0; i < poses.size(); ++i) {
       const PtzPose& truth = s.truth[i];
       dump << i << ',' << (sift_flags[i] ? 1 : 0) << ',' << (ok[i] ? 1 : 0) << ',' << frame_cpu[i] << ','
            << truth.pan_deg() << ',' << truth.tilt_deg() << ',' << truth.focal_px << ','
            << WrapDeg(poses[i].pan_deg() - truth.pan_deg()) << ',' << poses[i].tilt_deg() - truth.tilt_deg()
-           << ',' << 100 * (poses[i].focal_px / truth.focal_px - 1) << '\n';
+           << ',' << 100 * (poses[i].focal_px / truth.focal_px - 1) << ',' << inliers[i] << '\n';
     }
   }
   if (first_variant && row->runs == 1) {
@@ -657,6 +682,15 @@ int Run(int argc, char** argv) {
   app.add_option("--reanchor", t.klt_reanchor_on_zoom,
                  "ptzmr re-anchors on its followed points after a zoom instead of detecting (tracker.h)")
       ->capture_default_str();
+  app.add_option(
+         "--detection-weight", t.klt_detection_weight,
+         "ptzmr: how far a new detection's anchors are held from the old ones' pose to its own (1 = all "
+         "the way; tracker.h klt_detection_weight)")
+      ->capture_default_str();
+  app.add_option("--fix-rays", t.klt_fix_anchor_rays,
+                 "ptzmr poses an anchor set on rays fixed when it is made, not on its key-rays (tracker.h "
+                 "klt_fix_anchor_rays)")
+      ->capture_default_str();
   app.add_option("--reanchor-min-points", t.klt_reanchor_min_points,
                  "ptzmr re-anchors after a zoom only with at least this many followed inliers")
       ->capture_default_str();
@@ -688,13 +722,20 @@ int Run(int argc, char** argv) {
                "Also run ptzmr with other KLT settings (window, points, iterations, forward-backward)");
   app.add_option("--baselines", b.baselines, "Also run (a), (b), (c) (slow: ~0.2 s/frame each)")
       ->capture_default_str();
+  app.add_flag("--only-a", b.only_a, "Of the baselines, run (a) only (the ratios' reference)");
+  app.add_flag("--fixed-start", b.fixed_start,
+               "Start every seed's sequence at the same pose (pan -10, tilt -8, f 1300 px at 1280 wide), as "
+               "before per-seed start poses");
   app.add_option("--detection-scale", t.sift.detection_scale,
                  "SIFT scale of ptzmr's detections (1 = full resolution; sift.h detection_scale)")
       ->capture_default_str();
   app.add_option("--sift-features", t.sift.max_features,
                  "SIFT keypoints kept per detection by ptzmr (the strongest; sift.h max_features)")
       ->capture_default_str();
-  app.add_option("--sift-every", t.sift_every_frames, "Detection at least every N frames")
+  app.add_option("--sift-every", t.sift_every_frames, "Detection at least every N frames on one thread")
+      ->capture_default_str();
+  app.add_option("--thread-sift-every", t.thread_sift_every_frames,
+                 "Detection at least every N frames with the detection thread")
       ->capture_default_str();
   app.add_option("--detection-lag", t.detection_lag_frames, "Frames between a detection job and its use")
       ->capture_default_str();
@@ -747,7 +788,7 @@ int Run(int argc, char** argv) {
     rows.push_back(Row{});
     rows.back().name = v.name;
   }
-  if (b.baselines) {
+  if (b.baselines && !b.only_a) {
     rows.push_back(Row{});
     rows.back().name = "(b) small-angle ray formula";
     rows.push_back(Row{});
@@ -758,7 +799,8 @@ int Run(int argc, char** argv) {
   std::string long_run;
   // One sequence at a time (a 1280 x 720 sequence of 100 frames holds 280 MB of frames).
   for (std::size_t si = 0; si < b.seeds.size(); ++si) {
-    const Sequence s = MakeSequence(pano, cam, law, b.frames, b.seeds[si]);
+    const Sequence s =
+        MakeSequence(pano, cam, b.fixed_start ? law : SeedStart(law, b.seeds[si]), b.frames, b.seeds[si]);
     truth.Append(s, static_cast<int>(si));
     decode_s += s.decode_s;
     if (si == 0)
@@ -769,7 +811,7 @@ int Run(int argc, char** argv) {
                                                          std::to_string(k) + ".csv";
       RunVariant(variants[k], k == 0, b, map, cam, s, dump, &rows[k]);
     }
-    if (b.baselines)
+    if (b.baselines && !b.only_a)
       RunSiftBaselines(map, cam, s, &rows[variants.size()], &rows[variants.size() + 1]);
     if (si == 0 && b.long_frames > 0)
       long_run = LongRun(map, cam, s, b.long_frames);

@@ -35,7 +35,7 @@ struct TrackCliOptions {
   std::string backend = "auto";
   bool no_klt = false;
   bool one_thread = false;
-  int sift_every = ptzmr::TrackerOptions{}.sift_every_frames;
+  int sift_every = 0; // 0: the tracker's defaults
   int max_features = 2000;
   double read_timeout_s = 5.0;
   int max_reconnects = 5;
@@ -86,7 +86,8 @@ void RunTrack(const TrackCliOptions& o) {
   TrackerOptions options;
   options.use_klt = !o.no_klt;
   options.detection_thread = !o.one_thread;
-  options.sift_every_frames = o.sift_every;
+  if (o.sift_every > 0)
+    options.sift_every_frames = options.thread_sift_every_frames = o.sift_every;
   options.sift.max_features = o.max_features;
   Tracker tracker(map.keyrays, map.camera, options, std::move(motion));
 
@@ -232,9 +233,9 @@ void AddTrackCommand(CLI::App& app) {
                 "Detections on the tracking thread (one core); by default they run on a second thread, "
                 "so a frame never waits for a full-frame SIFT");
   sub->add_option("--sift-every", opts->sift_every,
-                  "Full-frame detection at least every N frames (safety; also when needed)")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
+                  "Full-frame detection at least every N frames (safety; also when needed); default 25 "
+                  "with the detection thread, 50 with --one-thread")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--max-features", opts->max_features, "SIFT features per frame")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();

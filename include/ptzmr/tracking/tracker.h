@@ -9,15 +9,19 @@
 //     frame-to-frame chain, so no drift; each anchor's template is sampled through the rotation-and-zoom
 //     homography to the predicted pose, as LK follows translation only: patch_aligner.h); while the
 //     anchors are few, the previous frame's other inliers frame to frame (point_follower.h). Each is started
-//     at its key-ray's projection at the predicted pose. The pose is solved from these pixel ↔ key-ray pairs,
-//     i.e. against the map every frame, so it cannot drift far;
+//     at its key-ray's projection at the predicted pose. The pose is solved from these pixels, each
+//     against a ray: an anchor's ray is fixed when its set is made, its pixel back-projected at the
+//     detection's pose (anchor_rays.h: so the pose does not walk as anchors are lost), a chained
+//     point's is its key-ray. So it is solved against the map at every detection (every
+//     thread_sift_every_frames, or sift_every_frames on one thread, at most), between them against
+//     rays fixed from it, and cannot drift far;
 //  3. detections: SIFT, key-rays visible from the frame's pose plus a margin, spatially gated
 //     ratio-test matching, RANSAC. When needed (src/tracking/detection_plan.h): on the whole frame
 //     when the followed points thin out, after a zoom of klt_max_scale_change that re-anchoring on the
 //     frame's own followed points (klt_reanchor_on_zoom) cannot serve, when the camera comes
-//     to rest after a move, or on a long safety schedule (sift_every_frames); on the entering strips
-//     only when new content comes into view (panning, zooming out). They run on the detection thread
-//     (the second core; detection_worker.h); its inliers become the next anchor set (a strip
+//     to rest after a move, or on a safety schedule (thread_sift_every_frames, sift_every_frames); on the
+//     entering strips only when new content comes into view (panning, zooming out). They run on the detection
+//     thread (the second core; detection_worker.h); its inliers become the next anchor set (a strip
 //     detection's together with the followed points re-anchored in its frame). SIFT frames on the
 //     tracker's thread only when nothing else can pose the frame (nothing followed, or the followed
 //     points give no pose: the first frame, after a bad frame or a gap, when lost), or without the
@@ -103,6 +107,17 @@ struct TrackerOptions {
   // every later frame, and a weak view needs new points anyway, so it asks for a detection.
   bool klt_reanchor_on_zoom = true;
   int klt_reanchor_min_points = 100;
+  // Pose an anchor set on rays fixed when it is made, each anchor's pixel back-projected at one pose of
+  // its frame (src/tracking/anchor_rays.h), not on its key-ray: the pose then keeps the error of the
+  // set's making instead of walking as anchors are lost (in a weak view, by up to 8 millidegrees on
+  // ptzmr_tracker_bench). A detection's set is fixed at its pose refined on the inliers the aligner can
+  // follow, moved back towards the old set's pose of that frame by 1 - klt_detection_weight (an
+  // exponentially weighted mean of successive detections' errors; 1 = each detection's own). On
+  // ptzmr_tracker_bench's 2 x 18 sequences (own start poses) p95 errors fell in 7 of 8 figures (tilt
+  // 0.0035-0.0037 -> 0.0027-0.0030 deg, pan by up to a third), one-thread pan on one set rose 14 %;
+  // weight 0.33 did worse than 0.5.
+  bool klt_fix_anchor_rays = true;
+  double klt_detection_weight = 0.5;
   // With klt_patch_window_px = 0, the anchor frame is warped only when the warp's linear part (scale,
   // shear from the rotation, ...) differs by more than this from identity, or from the last warp: over a
   // 15 px window 1 % moves the window's edge by 0.07 px, well inside what translation-only LK absorbs.
@@ -119,7 +134,8 @@ struct TrackerOptions {
   // the next frame moves the pose by their share of the map's errors). Off by default: p95 errors fall
   // on the bench's sequences (one thread, six seeds: tilt 0.00178 -> 0.00132 deg), but in the RTSP
   // reconnection test under a 2-core load it locked wrong (pan p95 2 deg) in 3 of 23 runs, against 0 of
-  // 20 without; why is not yet understood.
+  // 20 without; why is not yet understood. (Measured before klt_fix_anchor_rays, which stops a set's
+  // lost points from moving the pose.)
   bool klt_followable_anchors = false;
   // KLT follows only between frames this close in time: across a longer gap (a stream that stopped
   // and came back, a paused file, frames late under load) the view may have jumped, and LK on a
@@ -127,11 +143,17 @@ struct TrackerOptions {
   // relocalised against the whole map (a gate around the stale pose could lock one period off too).
   double klt_max_gap_s = 0.5;
   // Detections when needed, where needed (src/tracking/detection_plan.h): a full-frame detection when
-  // fewer than min_klt_points are followed, or at least every sift_every_frames (a safety schedule);
+  // fewer than min_klt_points are followed, or at least every sift_every_frames (a safety schedule;
+  // thread_sift_every_frames with the detection thread, where a detection costs the tracker's thread
+  // nothing and each one, fused into the anchors' rays (klt_detection_weight), averages their error
+  // down: on ptzmr_tracker_bench's 2 x 18 sequences 25 instead of 50 takes the detection thread's pan
+  // p95 from 0.93-1.03x per-frame SIFT's to 0.80-0.86x, tilt p95 from 1.03-1.09x to 1.00-1.01x; on one
+  // thread it would cost a third of the frame rate);
   // SIFT on a side's strip only once that side's margin without followed points has grown by
   // strip_trigger of the frame's size (new content entering while panning or zooming out), the whole
   // frame instead when the strips would cover more than max_strip_area of it.
   int sift_every_frames = 50;
+  int thread_sift_every_frames = 25;
   int min_klt_points = 40;
   int max_klt_points = 300; // inliers kept for following (spread over the frame, strongest first)
   double strip_trigger = 0.08;
