@@ -20,7 +20,8 @@
 //    errors, their variance w / (2 - w) of one's when independent;
 //  - a set re-anchored after a zoom: its frame's pose, which the old set's fixed rays gave, so the pose
 //    carries on unchanged.
-// Followed points that are not anchors of the set (the chain) keep their key-rays.
+// A followed point takes the fixed ray of its key-ray, whether it is followed as an anchor or, lost as
+// one, in the chain; points of other key-rays keep theirs.
 #pragma once
 
 #include "detection_worker.h"
