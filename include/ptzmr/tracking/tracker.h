@@ -114,7 +114,7 @@ struct TrackerOptions {
   // follow, moved back towards the old set's pose of that frame by 1 - klt_detection_weight (an
   // exponentially weighted mean of successive detections' errors; 1 = each detection's own). On
   // ptzmr_tracker_bench's 2 x 18 sequences (own start poses) p95 errors fell in 7 of 8 figures (tilt
-  // 0.0035-0.0037 -> 0.0027-0.0030 deg, pan by up to a third), one-thread pan on one set rose 14 %;
+  // 0.0034-0.0037 -> 0.0027-0.0030 deg, pan by up to a third), one-thread pan on one set rose 14 %;
   // weight 0.33 did worse than 0.5.
   bool klt_fix_anchor_rays = true;
   double klt_detection_weight = 0.5;
