@@ -29,12 +29,22 @@ PtzPose FollowablePose(const cv::Mat& gray, const TrackerOptions& options, const
                        const CameraIntrinsics& intrinsics) {
   if (options.klt_patch_window_px == 0) // (cv LK follows other points)
     return pose;
-  std::vector<char> mask;
-  FollowableMask(gray, c.pixels, AnchorAlignOptions(options), &mask);
+  // Only the inliers are tested (a SIFT frame's matches are several times its inliers).
+  std::vector<Eigen::Vector2d> inlier_px;
+  std::vector<std::size_t> index;
+  for (std::size_t i = 0; i < c.size() && i < inlier_mask.size(); ++i) {
+    if (inlier_mask[i]) {
+      inlier_px.push_back(c.pixels[i]);
+      index.push_back(i);
+    }
+  }
+  std::vector<char> followable;
+  FollowableMask(gray, inlier_px, AnchorAlignOptions(options), &followable);
+  std::vector<char> mask(c.size(), 0);
   int n = 0;
-  for (std::size_t i = 0; i < mask.size(); ++i) {
-    mask[i] = mask[i] && i < inlier_mask.size() && inlier_mask[i];
-    n += mask[i] ? 1 : 0;
+  for (std::size_t k = 0; k < index.size(); ++k) {
+    mask[index[k]] = followable[k];
+    n += followable[k] ? 1 : 0;
   }
   if (n < options.min_inliers)
     return pose;
