@@ -2,6 +2,7 @@
 
 #include "ptzmr/io/dataset.h"
 #include "ptzmr/util/error.h"
+#include "stream_time.h"
 
 #include <algorithm>
 #include <atomic>
@@ -284,6 +285,7 @@ struct LiveWorker {
     long long seq = 0; // 1-based number on this connection
     cv::Mat image;
     Clock::time_point time;
+    double pts_s = -1.0; // the backend's presentation time (stream_time.h), -1: none
   };
   std::deque<Arrival> queue;
   std::size_t capacity = 1;
@@ -384,7 +386,7 @@ struct LiveWorker {
       {
         std::lock_guard<std::mutex> lock(mutex);
         ++arrived;
-        queue.push_back({arrived, ToBgr8(image), Clock::now()});
+        queue.push_back({arrived, ToBgr8(image), Clock::now(), cap.get(cv::CAP_PROP_POS_MSEC) / 1000.0});
         size = queue.back().image.size();
         while (queue.size() > capacity)
           queue.pop_front();
@@ -475,7 +477,8 @@ private:
       start_ = arrival;
       started_ = true;
     }
-    frame->t_s = clock_.Time(frame->index, std::chrono::duration<double>(arrival - start_).count());
+    frame->t_s = clock_.Time(
+        frame->index, stream_time_.Time(std::chrono::duration<double>(arrival - start_).count(), next.pts_s));
     frame->decode_s = 0.0;
     stats_.frames_delivered++;
     return true;
@@ -493,6 +496,7 @@ private:
     });
     worker_ = worker;
     delivered_on_worker_ = 0;
+    stream_time_.Reconnected();
     std::unique_lock<std::mutex> lock(worker->mutex);
     const bool done = WaitCancellable(worker->changed, lock, options_.open_timeout_s + 1.0, options_.cancel,
                                       [&] { return worker->opened || worker->failed; });
@@ -579,6 +583,7 @@ private:
   long long base_index_ = 0; // frames that arrived on earlier connections
   bool started_ = false;
   Clock::time_point start_;
+  io_internal::StreamTime stream_time_; // frame times from the stream's PTS (stream_time.h)
   VideoSourceStats stats_;
   std::string end_reason_;
 };

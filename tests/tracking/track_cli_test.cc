@@ -140,6 +140,7 @@ bool WaitForTrackedRows(const fs::path& jsonl, int count, double timeout_s) {
 struct StreamErrors {
   std::vector<double> pan, tilt, focal; // |error| of each tracked row against the nearest move pose
   int tracked = 0;
+  std::vector<FramePoseRow> rows; // every row compared, tracked or not, for the failure's trace
 };
 
 // |pan|, |tilt| (degrees) and |focal ratio − 1| of a row against a pose.
@@ -161,6 +162,7 @@ const PtzPose& NearestMovePose(const FramePoseRow& r, const std::vector<PtzPose>
 
 StreamErrors CompareWithMove(const std::vector<FramePoseRow>& rows, const std::vector<PtzPose>& move) {
   StreamErrors e;
+  e.rows = rows;
   for (const FramePoseRow& r : rows) {
     if (r.status != PoseStatus::kTracked)
       continue;
@@ -180,7 +182,18 @@ double Quantile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
 }
 
-void ExpectAccurate(const StreamErrors& e, const std::string& what) {
+// Every row with its error against the nearest move pose: the trace a wrong lock needs to be understood,
+// printed only when the errors fail.
+void PrintRows(const StreamErrors& e, const std::vector<PtzPose>& move) {
+  std::printf("frame t_s status inliers pan_deg tilt_deg focal_px | error pan tilt (deg) focal (%%)\n");
+  for (const FramePoseRow& r : e.rows) {
+    const Eigen::Vector3d error = RowError(r, NearestMovePose(r, move));
+    std::printf("%lld %.3f %s %d %.4f %.4f %.2f | %.4f %.4f %.3f\n", r.frame, r.t_s, PoseStatusName(r.status),
+                r.inliers, r.pan_deg, r.tilt_deg, r.focal_px, error.x(), error.y(), 100 * error.z());
+  }
+}
+
+void ExpectAccurate(const StreamErrors& e, const std::vector<PtzPose>& move, const std::string& what) {
   std::printf("%s: %d tracked rows, pan median %.5f p95 %.5f deg, tilt median %.5f p95 %.5f deg, focal "
               "median %.4f %%\n",
               what.c_str(), e.tracked, Quantile(e.pan, 0.5), Quantile(e.pan, 0.95), Quantile(e.tilt, 0.5),
@@ -190,6 +203,22 @@ void ExpectAccurate(const StreamErrors& e, const std::string& what) {
   EXPECT_LE(Quantile(e.pan, 0.95), 0.03) << what;
   EXPECT_LE(Quantile(e.tilt, 0.95), 0.03) << what;
   EXPECT_LE(Quantile(e.focal, 0.5), 0.001) << what;
+  if (::testing::Test::HasFailure())
+    PrintRows(e, move);
+}
+
+// Rows carry the stream's capture times (src/io/stream_time.h), not their arrival times: from the
+// first tracked row to the last, 1/25 s per stream frame. On arrival times a connection's first frames
+// come in a burst (30 frames within 0.1 s in a run of the reconnection test), and a constant-velocity
+// prediction from them once put the pose one facade window period off (pan 2 deg, 20 inliers).
+void ExpectCaptureTimes(const std::vector<FramePoseRow>& rows, const std::string& what) {
+  const auto first = std::find_if(rows.begin(), rows.end(),
+                                  [](const FramePoseRow& r) { return r.status == PoseStatus::kTracked; });
+  ASSERT_NE(first, rows.end()) << what;
+  const FramePoseRow& last = rows.back();
+  ASSERT_GE(last.frame - first->frame, 25) << what;
+  const double per_frame_s = (last.t_s - first->t_s) / static_cast<double>(last.frame - first->frame);
+  EXPECT_NEAR(per_frame_s, 0.04, 0.0004) << what << ": frames " << first->frame << "-" << last.frame;
 }
 
 // A count from ptzmr track's summary line ("..., 3 dropped, 1 reconnects; ..."), or -1.
@@ -260,7 +289,8 @@ TEST_F(TrackRtsp, PosesALiveStreamAsTracked) {
   const StreamErrors e = CompareWithMove(rows, scene_.move);
   EXPECT_GE(e.tracked, 40) << log;
   EXPECT_GE(e.tracked, static_cast<int>(rows.size()) - dropped - 3) << log;
-  ExpectAccurate(e, "live stream");
+  ExpectAccurate(e, scene_.move, "live stream");
+  ExpectCaptureTimes(rows, "live stream");
 }
 
 // The rows after the reconnection: those after the longest pause in time (the server is down for a
@@ -339,7 +369,8 @@ TEST_F(TrackRtsp, ReconnectsAfterTheStreamIsKilledAndTracksAgain) {
       after.rbegin(), after.rend(), [](const FramePoseRow& r) { return r.status == PoseStatus::kTracked; });
   ASSERT_NE(last_tracked, after.rend());
   EXPECT_LT(after.back().t_s - last_tracked->t_s, 1.0) << log;
-  ExpectAccurate(e, "after the reconnection");
+  ExpectAccurate(e, scene_.move, "after the reconnection");
+  ExpectCaptureTimes(after, "after the reconnection");
 }
 
 // Ctrl-C while the stream is gone and ptzmr track waits to reconnect (backoffs of up to 8 s, opens of
