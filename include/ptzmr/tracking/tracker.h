@@ -130,12 +130,13 @@ struct TrackerOptions {
   int klt_patch_window_px = 31;
   double klt_template_drift_px = 0.1;
   // Choose each anchor set among the inliers the aligner can follow (FollowableMask, patch_aligner.h),
-  // so the set the pose is solved with is the set followed (a set that loses a fifth of its points at
-  // the next frame moves the pose by their share of the map's errors). Off by default: p95 errors fall
-  // on the bench's sequences (one thread, six seeds: tilt 0.00178 -> 0.00132 deg), but in the RTSP
-  // reconnection test under a 2-core load it locked wrong (pan p95 2 deg) in 3 of 23 runs, against 0 of
-  // 20 without; why is not yet understood. (Measured before klt_fix_anchor_rays, which stops a set's
-  // lost points from moving the pose.)
+  // so the set the pose is solved with is the set followed. Off: it was measured before the fixed rays
+  // (klt_fix_anchor_rays), which took away what it mended (lost points moving the pose); with them, on
+  // ptzmr_tracker_bench's 18 sequences of set A it does not help (p95 pan / tilt: detection thread
+  // 0.00164 / 0.00269 -> 0.00190 / 0.00264 deg, one thread 0.00284 / 0.00300 -> 0.00296 / 0.00279, 53
+  // SIFT frames instead of 47). (Its wrong locks in the RTSP reconnection test, 3 of 23 runs under load,
+  // were on live frames stamped by arrival, which the wrong locks found since came from:
+  // src/io/stream_time.h; not measured again.)
   bool klt_followable_anchors = false;
   // KLT follows only between frames this close in time: across a longer gap (a stream that stopped
   // and came back, a paused file, frames late under load) the view may have jumped, and LK on a
