@@ -69,7 +69,8 @@ struct Tracker::Impl {
   // (point_follower.h).
   cv::Mat gray_buffer;
   tracking_internal::PointFollower follower;
-  double detection_focal_px = 0.0; // focal length at the last detection (SIFT frame or job)
+  double detection_focal_px = 0.0;  // focal length at the last detection (SIFT frame or job)
+  std::optional<PtzPose> sift_pose; // the last SIFT frame's pose (one thread: sift_after_travel_fov)
   // The rays the anchor set is posed on, fixed when it is made (anchor_rays.h).
   tracking_internal::AnchorRays anchor_rays;
 
@@ -114,6 +115,7 @@ struct Tracker::Impl {
     failures = 0;
     last_frame_t_s.reset();
     detection_focal_px = 0.0;
+    sift_pose.reset();
   }
 
   void SetGeometry(cv::Size size) {
@@ -207,6 +209,15 @@ struct Tracker::Impl {
   bool Zoomed(const PtzPose& pose) const {
     return detection_focal_px > 0 &&
            std::abs(std::log(pose.focal_px / detection_focal_px)) > options.klt_max_scale_change;
+  }
+  // The view has turned by more than sift_after_travel_fov of its width since the last SIFT frame.
+  bool Travelled(const PtzPose& pose) const {
+    if (!sift_pose || options.sift_after_travel_fov <= 0)
+      return false;
+    const Eigen::Vector3d a = MountFromCam(pose.pan_rad, pose.tilt_rad).col(2);
+    const Eigen::Vector3d b = MountFromCam(sift_pose->pan_rad, sift_pose->tilt_rad).col(2);
+    const double fov = 2.0 * std::atan(0.5 * static_cast<double>(intrinsics.width) / pose.focal_px);
+    return AngleBetween(a, b) > options.sift_after_travel_fov * fov;
   }
   bool CanReanchor(std::size_t followed_inliers) const { // (on the KLT path only)
     return options.klt_reanchor_on_zoom &&
@@ -337,6 +348,7 @@ struct Tracker::Impl {
     tracking_internal::KeepFollowable(gray, options, current, &followed.inlier_mask);
     SeedTracks(followed);
     detection_focal_px = s.pose.focal_px;
+    sift_pose = s.pose;
     last_full_detection = frame_number;
     moved_since_full = false;
     coverage_from_next = true;
@@ -385,7 +397,8 @@ struct Tracker::Impl {
           follower.empty() ||
           (!worker && (frame_number - last_detection >= options.sift_every_frames ||
                        static_cast<int>(follower.num_tracks()) < options.min_klt_points ||
-                       (prediction && Zoomed(*prediction) && !CanReanchor(follower.num_tracks()))));
+                       (prediction && Zoomed(*prediction) && !CanReanchor(follower.num_tracks())) ||
+                       (prediction && Travelled(*prediction))));
       if (!follower.empty() && (!sift_due || options.klt_fix_anchor_rays)) {
         current.clear();
         follower.Follow(prediction, intrinsics, &current);

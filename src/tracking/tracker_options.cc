@@ -28,6 +28,7 @@ void TrackerOptions::Check() const {
   Require(klt_warp_tolerance >= 0, "tracker: KLT warp tolerance must be >= 0");
   Require(klt_iterations >= 1, "tracker: KLT iterations must be positive");
   Require(klt_max_fb_error_px > 0, "tracker: KLT forward-backward error must be positive");
+  Require(sift_after_travel_fov >= 0, "tracker: sift_after_travel_fov must be >= 0");
   Require(sift_every_frames >= 1 && thread_sift_every_frames >= 1,
           "tracker: SIFT every N frames needs N >= 1");
   Require(strip_trigger > 0 && strip_trigger < 1, "tracker: strip trigger must be in (0, 1)");

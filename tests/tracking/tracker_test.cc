@@ -204,6 +204,42 @@ TEST(Tracker, PanIsDetectedOnTheEnteringStripOnly) {
   ExpectIssueTargets(Evaluate(results, truth));
 }
 
+// One thread: a pan of 24 deg, 0.43 of the 56 deg field of view, asks for a SIFT frame once it has gone
+// 0.4 of it (sift_after_travel_fov), and for none with the travel trigger off; the issue's accuracy
+// either way.
+TEST(Tracker, OneThreadDetectsAgainAfterTurningByPartOfTheView) {
+  const Scene& s = GetScene();
+  for (const double travel : {0.4, 0.0}) {
+    SCOPED_TRACE("travel " + std::to_string(travel));
+    std::vector<PtzPose> truth;
+    std::vector<TrackerFrameResult> results;
+    TrackerOptions options;
+    options.detection_thread = false;
+    options.sift_every_frames = 1000; // (the safety schedule aside)
+    options.sift_after_travel_fov = travel;
+    Tracker tracker(s.map, s.camera, options);
+    int sift_frames = 0, first_after_start = -1;
+    for (int i = 0; i < 48; ++i) { // 0.5 deg per frame
+      truth.push_back(PtzPose::FromDegrees(-20.0 + 0.5 * i, -6.0, 600.0));
+      results.push_back(tracker.Track(RenderView(s.panorama, truth.back(), s.camera), i / kFps));
+      ASSERT_EQ(results.back().status, PoseStatus::kTracked) << i << " " << results.back().note;
+      sift_frames += results.back().sift_frame ? 1 : 0;
+      if (i > 0 && results.back().sift_frame && first_after_start < 0)
+        first_after_start = i;
+    }
+    const double fov_deg = RadToDeg(2.0 * std::atan(0.5 * kWidth / 600.0));
+    if (travel > 0) {
+      EXPECT_EQ(sift_frames, 2);
+      // About where the axis has turned by 0.4 of the field of view from frame 0 (at tilt -6 deg the
+      // axis turns by 0.5 cos 6 deg per frame).
+      EXPECT_NEAR(first_after_start, 0.4 * fov_deg / (0.5 * std::cos(DegToRad(6.0))), 1.0);
+    } else {
+      EXPECT_EQ(sift_frames, 1);
+    }
+    ExpectIssueTargets(Evaluate(results, truth));
+  }
+}
+
 // SIFT on a strip reports frame pixels, and away from the strip's cut side the keypoints are those of
 // the whole frame.
 TEST(DetectionPlan, StripKeypointsAreThoseOfTheWholeFrame) {

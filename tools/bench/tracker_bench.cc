@@ -354,6 +354,7 @@ void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, con
   o.use_klt = v.klt;
   o.detection_thread = v.thread;
   o.sift_every_frames = b.tracker.sift_every_frames;
+  o.sift_after_travel_fov = b.tracker.sift_after_travel_fov;
   o.thread_sift_every_frames = b.tracker.thread_sift_every_frames;
   o.strip_trigger = b.tracker.strip_trigger;
   if (v.klt) { // the options given apply to every row of ptzmr
@@ -686,6 +687,10 @@ int Run(int argc, char** argv) {
          "--detection-weight", t.klt_detection_weight,
          "ptzmr: how far a new detection's anchors are held from the old ones' pose to its own (1 = all "
          "the way; tracker.h klt_detection_weight)")
+      ->capture_default_str();
+  app.add_option("--sift-after-travel", t.sift_after_travel_fov,
+                 "ptzmr on one thread detects once the view has turned by this fraction of its width since "
+                 "the last SIFT frame (0 = never; tracker.h sift_after_travel_fov)")
       ->capture_default_str();
   app.add_option("--fix-rays", t.klt_fix_anchor_rays,
                  "ptzmr poses an anchor set on rays fixed when it is made, not on its key-rays (tracker.h "

@@ -154,6 +154,15 @@ struct TrackerOptions {
   // strip_trigger of the frame's size (new content entering while panning or zooming out), the whole
   // frame instead when the strips would cover more than max_strip_area of it.
   int sift_every_frames = 50;
+  // On one thread also once the view has turned by this fraction of its width since the last SIFT frame
+  // (0: never). A followed pose walks with the pan after a detection, not with time (seed 7: -0.9 to
+  // -3.6 millidegrees over a 22 deg pan; about -e x pan for the detection's focal error e, as rays
+  // fixed at a focal length off by e predict, though refining that focal length did not help:
+  // README); the detection thread's strip detections hold it. At 0.4 on ptzmr_tracker_bench's 2 x 18
+  // sequences, one thread: pan p95 0.00284 -> 0.00193 deg (set A, where 0.4 and 0.25 were tried) and
+  // 0.00201 -> 0.00171 (set B, held out), tilt p95 0.00300 -> 0.00302 and 0.00290 -> 0.00279; 47 -> 53
+  // and 47 -> 47 SIFT frames.
+  double sift_after_travel_fov = 0.4;
   int thread_sift_every_frames = 25;
   int min_klt_points = 40;
   int max_klt_points = 300; // inliers kept for following (spread over the frame, strongest first)
