@@ -39,7 +39,7 @@ TEST(StreamTime, APtsJumpStartsTheMappingAnew) {
   StreamTime clock;
   EXPECT_DOUBLE_EQ(clock.Time(10.0, 100.0), 10.0);
   EXPECT_DOUBLE_EQ(clock.Time(10.04, 100.04), 10.04);
-  // The PTS jumps 60 s ahead: beyond kMaxSkewS of the arrival clock, so the arrival time is taken.
+  // The PTS jumps 60 s ahead, beyond kMaxSkewS: the time goes on by the arrivals' step.
   EXPECT_DOUBLE_EQ(clock.Time(10.08, 160.08), 10.08);
   EXPECT_DOUBLE_EQ(clock.Time(10.12, 160.12), 10.12);
   // A PTS 4 s ahead of the arrivals is still taken (a backlog is never that long: the skew is bounded).
@@ -48,15 +48,33 @@ TEST(StreamTime, APtsJumpStartsTheMappingAnew) {
   EXPECT_DOUBLE_EQ(other.Time(0.1, 4.0), 4.0);
 }
 
-TEST(StreamTime, TimesNeverGoBackAcrossConnections) {
+TEST(StreamTime, APtsAtTheWrongRateNeitherStallsNorGoesBack) {
+  // A PTS running 2.5x too fast (a nominal rate that is not the stream's): each step is the PTS's, or
+  // the arrivals' where the mapping starts anew (every kMaxSkewS of drift). Relative times stay on
+  // one scale, which is what a constant-velocity prediction needs.
   StreamTime clock;
-  // The first frame arrived late (in a backlog), so the PTS-based times run ahead of the arrivals.
+  double last = clock.Time(0.0, 0.0);
+  int restarts = 0;
+  for (int i = 1; i < 1000; ++i) {
+    const double t = clock.Time(0.1 * i, 0.25 * i);
+    const double step = t - last;
+    EXPECT_TRUE(std::abs(step - 0.25) < 1e-9 || std::abs(step - 0.1) < 1e-9) << i << ": " << step;
+    restarts += std::abs(step - 0.1) < 1e-9 ? 1 : 0;
+    last = t;
+  }
+  EXPECT_EQ(restarts, 999 / 34); // a drift of 0.15 s per frame passes 5 s every 34 frames
+}
+
+TEST(StreamTime, TimesCarryOnAcrossConnections) {
+  StreamTime clock;
+  // The first frame arrived late (in a backlog), so the PTS-based times run 1 s ahead of the arrivals.
   EXPECT_DOUBLE_EQ(clock.Time(0.0, 0.0), 0.0);
   EXPECT_DOUBLE_EQ(clock.Time(0.2, 1.2), 1.2);
-  // A new connection whose first frame arrives at 0.5 s, before the last time given: 1 ms on.
+  // A new connection 0.3 s later, its PTS from 0 again: the time goes on by the 0.3 s between arrivals
+  // (the outage is kept; its arrival time, 0.5, would go back), then on the new connection's PTS.
   clock.Reconnected();
-  EXPECT_DOUBLE_EQ(clock.Time(0.5, 0.0), 1.201);
-  EXPECT_DOUBLE_EQ(clock.Time(1.5, 1.0), 1.5); // then its own mapping (arrival 0.5 at PTS 0)
+  EXPECT_DOUBLE_EQ(clock.Time(0.5, 0.0), 1.5);
+  EXPECT_DOUBLE_EQ(clock.Time(0.54, 0.04), 1.54);
 }
 
 } // namespace
