@@ -5,8 +5,8 @@
 // Stamped on arrival, the frames of a burst look as if the camera had moved 6x faster, and a
 // constant-velocity prediction from them put the pose a facade window period off. So a frame's time is
 // its presentation time (PTS) on the connection's clock, mapped at the connection's first frame with a
-// PTS: t = pts + (t_0 - pts_0). Where the stream gives no PTS (HTTP MJPEG), where it does not increase
-// (a stall or a restart within the connection), or where the mapped time strays from the arrival
+// PTS: t = pts + (t_0 - pts_0). Where the stream gives no PTS (some HTTP MJPEG streams), where it does not
+// increase (a stall or a restart within the connection), or where the mapped time strays from the arrival
 // clock by more than kMaxSkewS from where it started (a PTS jump, or a PTS at the wrong rate), the time
 // carries on from the last one by the arrival times' step, and the mapping starts anew there. So times
 // never go back, and a pause (a reconnection's outage) is kept.

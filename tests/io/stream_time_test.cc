@@ -1,7 +1,8 @@
 // Frame times of a live stream from its presentation times (src/io/stream_time.h): a burst keeps its
-// capture spacing, streams without usable PTS fall back to arrival times, times never go back.
+// capture spacing, a stream without usable PTS goes at its arrivals' pace, times never go back.
 #include "../../src/io/stream_time.h" // io internals
 
+#include <cmath>
 #include <gtest/gtest.h>
 #include <limits>
 #include <vector>
@@ -50,8 +51,8 @@ TEST(StreamTime, APtsJumpStartsTheMappingAnew) {
 
 TEST(StreamTime, APtsAtTheWrongRateNeitherStallsNorGoesBack) {
   // A PTS running 2.5x too fast (a nominal rate that is not the stream's): each step is the PTS's, or
-  // the arrivals' where the mapping starts anew (every kMaxSkewS of drift). Relative times stay on
-  // one scale, which is what a constant-velocity prediction needs.
+  // the arrivals' where the mapping starts anew (every kMaxSkewS of drift): the times neither stall nor
+  // jump, and between restarts they keep the PTS's one scale (a constant-velocity prediction's need).
   StreamTime clock;
   double last = clock.Time(0.0, 0.0);
   int restarts = 0;
