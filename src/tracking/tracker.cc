@@ -26,6 +26,11 @@ struct StampedPose {
   double t_s = 0.0;
 };
 
+// The angle between two poses' optical axes (rad).
+double AxisAngle(const PtzPose& a, const PtzPose& b) {
+  return AngleBetween(MountFromCam(a.pan_rad, a.tilt_rad).col(2), MountFromCam(b.pan_rad, b.tilt_rad).col(2));
+}
+
 struct Solve {
   bool ok = false;
   PtzPose pose;
@@ -154,10 +159,8 @@ struct Tracker::Impl {
       return true;
     if (std::abs(std::log(pose.focal_px / prediction->focal_px)) > options.max_focal_change_log)
       return false;
-    const Eigen::Vector3d a = MountFromCam(pose.pan_rad, pose.tilt_rad).col(2);
-    const Eigen::Vector3d b = MountFromCam(prediction->pan_rad, prediction->tilt_rad).col(2);
     const double half_fov = std::atan(0.5 * width / prediction->focal_px);
-    return AngleBetween(a, b) <= options.max_axis_change_fov * half_fov;
+    return AxisAngle(pose, *prediction) <= options.max_axis_change_fov * half_fov;
   }
 
   // RANSAC + LM on the correspondences in `current`.
@@ -214,10 +217,8 @@ struct Tracker::Impl {
   bool Travelled(const PtzPose& pose) const {
     if (!sift_pose || options.sift_after_travel_fov <= 0)
       return false;
-    const Eigen::Vector3d a = MountFromCam(pose.pan_rad, pose.tilt_rad).col(2);
-    const Eigen::Vector3d b = MountFromCam(sift_pose->pan_rad, sift_pose->tilt_rad).col(2);
     const double fov = 2.0 * std::atan(0.5 * static_cast<double>(intrinsics.width) / pose.focal_px);
-    return AngleBetween(a, b) > options.sift_after_travel_fov * fov;
+    return AxisAngle(pose, *sift_pose) > options.sift_after_travel_fov * fov;
   }
   bool CanReanchor(std::size_t followed_inliers) const { // (on the KLT path only)
     return options.klt_reanchor_on_zoom &&
