@@ -10,3 +10,7 @@ foreach(source IN LISTS bench_sources)
 endforeach()
 # The map bench's Hugin column (hugin-tools run as child processes).
 target_sources(ptzmr_map_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hugin_runner.cc)
+# The tracker bench's parts (sequences, the table, the (b)/(c) baselines, ptzmr's variants).
+target_sources(ptzmr_tracker_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tracker_bench_sequence.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/tracker_bench_report.cc ${CMAKE_CURRENT_SOURCE_DIR}/tracker_bench_baselines.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/tracker_bench_variants.cc)
