@@ -163,14 +163,20 @@ struct Tracker::Impl {
     return AxisAngle(pose, *prediction) <= options.max_axis_change_fov * half_fov;
   }
 
-  // RANSAC + LM on the correspondences in `current`.
-  Solve SolvePose(const std::optional<PtzPose>& prediction) const {
+  // RANSAC + LM on the correspondences in `current`; followed: they are a KLT frame's followed points,
+  // refined with the tighter loss (klt_loss_scale_px).
+  Solve SolvePose(const std::optional<PtzPose>& prediction, bool followed = false) const {
     Solve out;
     if (static_cast<int>(current.size()) < options.min_inliers)
       return out;
     const double focal_guess = prediction ? prediction->focal_px : 0.0;
+    PtzPoseEstimateOptions estimate = options.estimate;
+    if (followed && options.klt_loss_scale_px > 0) {
+      estimate.refine.loss = RobustLoss::kCauchy;
+      estimate.refine.loss_scale_px = options.klt_loss_scale_px;
+    }
     const PtzPoseEstimateReport r =
-        EstimatePtzPose(current.pixels, current.rays, intrinsics, options.estimate, focal_guess);
+        EstimatePtzPose(current.pixels, current.rays, intrinsics, estimate, focal_guess);
     if (!r.success || !std::isfinite(r.pose.focal_px) || r.pose.focal_px <= 0)
       return out;
     out.inliers = r.ransac.num_inliers;
@@ -404,7 +410,7 @@ struct Tracker::Impl {
         current.clear();
         follower.Follow(prediction, intrinsics, &current);
         anchor_rays.Substitute(&current);
-        const Solve s = SolvePose(prediction);
+        const Solve s = SolvePose(prediction, true);
         if (s.ok && sift_due)
           old_anchors_pose = s.pose;
         if (s.ok && !sift_due) {
@@ -446,6 +452,16 @@ struct Tracker::Impl {
         global_index = tracking_internal::BuildRelocalizationIndex(map, options);
       tracking_internal::MatchGlobal(map, *global_index, features, &current);
       const Solve s = SolvePose(std::nullopt);
+      if (s.ok && options.relocalize_rematch) {
+        // Matched again, gated around the pose found (relocalize_rematch).
+        const Correspondences global = current;
+        tracking_internal::MatchVisible(map, features, s.pose, intrinsics, options.visible_margin_px,
+                                        options.gated, &visible, &predicted_px, &current);
+        const Solve gated = SolvePose(s.pose);
+        if (gated.ok && gated.inliers > s.inliers)
+          return SucceedSift(gated, gray, t_s, true, std::nullopt);
+        current = global;
+      }
       if (s.ok)
         return SucceedSift(s, gray, t_s, true, std::nullopt);
     }

@@ -26,6 +26,7 @@ void TrackerOptions::Check() const {
           "tracker: the detection weight must be in (0, 1]");
   Require(klt_max_gap_s > 0, "tracker: KLT time gap must be positive");
   Require(klt_warp_tolerance >= 0, "tracker: KLT warp tolerance must be >= 0");
+  Require(klt_loss_scale_px >= 0, "tracker: the followed frames' loss scale must be >= 0");
   Require(klt_iterations >= 1, "tracker: KLT iterations must be positive");
   Require(klt_max_fb_error_px > 0, "tracker: KLT forward-backward error must be positive");
   Require(sift_after_travel_fov >= 0, "tracker: sift_after_travel_fov must be >= 0");

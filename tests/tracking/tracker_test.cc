@@ -16,6 +16,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -240,6 +241,43 @@ TEST(Tracker, OneThreadDetectsAgainAfterTurningByPartOfTheView) {
   }
 }
 
+// A still view whose band of rows 120-159 comes 1.5 px to the right after the first frame (a part of the
+// scene that moved, or that the aligner follows along an edge): its followed points stay inliers (RANSAC
+// keeps 2 px), and the followed frames' robust loss (klt_loss_scale_px) keeps them from moving the pose.
+// Without it (Huber at 2 px, as a SIFT frame's) they pull pan by about the band's share of the
+// followed points times 1.5 px.
+TEST(Tracker, FollowedPointsOffByAPixelHardlyMoveThePose) {
+  const Scene& s = GetScene();
+  const PtzPose still = PtzPose::FromDegrees(-0.3, -5.6, 638.0);
+  const cv::Mat frame = RenderView(s.panorama, still, s.camera);
+  cv::Mat shifted = frame.clone();
+  const cv::Rect band(0, 120, kWidth, 40);
+  const cv::Mat to_right = (cv::Mat_<double>(2, 3) << 1, 0, 1.5, 0, 1, 0);
+  cv::Mat moved;
+  cv::warpAffine(frame, moved, to_right, frame.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  moved(band).copyTo(shifted(band));
+  double shift_px[2] = {0, 0};
+  for (const double scale : {TrackerOptions{}.klt_loss_scale_px, 0.0}) {
+    SCOPED_TRACE("loss scale " + std::to_string(scale));
+    TrackerOptions options;
+    options.detection_thread = false;
+    options.klt_loss_scale_px = scale;
+    Tracker tracker(s.map, s.camera, options);
+    const TrackerFrameResult first = tracker.Track(frame, 0.0);
+    ASSERT_EQ(first.status, PoseStatus::kTracked) << first.note;
+    for (int i = 1; i < 5; ++i) {
+      const TrackerFrameResult r = tracker.Track(shifted, i / kFps);
+      ASSERT_EQ(r.status, PoseStatus::kTracked) << r.note;
+      ASSERT_FALSE(r.sift_frame) << i;
+      shift_px[scale > 0 ? 0 : 1] = (r.pose.pan_rad - first.pose.pan_rad) * still.focal_px;
+    }
+  }
+  std::printf("pan moved by %.3f px with the followed frames' loss, %.3f px without\n", shift_px[0],
+              shift_px[1]);
+  EXPECT_LT(std::abs(shift_px[0]), 0.1) << "with the followed frames' loss";
+  EXPECT_GT(std::abs(shift_px[1]), 0.25) << "with a SIFT frame's loss (the test's premise)";
+}
+
 // SIFT on a strip reports frame pixels, and away from the strip's cut side the keypoints are those of
 // the whole frame.
 TEST(DetectionPlan, StripKeypointsAreThoseOfTheWholeFrame) {
@@ -345,7 +383,7 @@ TEST(Tracker, ZoomIsReanchoredOnItsFollowedPointsInsteadOfDetected) {
       TrackerOptions options;
       options.detection_thread = thread;
       options.klt_reanchor_on_zoom = reanchor;
-      options.thread_sift_every_frames = 1000; // (the safety schedule aside)
+      options.sift_every_frames = options.thread_sift_every_frames = 1000; // (the safety schedule aside)
       const ZoomRun run = TrackZoom(options);
       const int zoom_detections = thread ? run.detections.full : run.sift_frames - 1;
       if (reanchor)
@@ -451,6 +489,24 @@ TEST(Tracker, ResetForgetsThePose) {
   const TrackerFrameResult r = tracker.Track(RenderView(s.panorama, kOnePeriodAway, s.camera), 5 / kFps);
   EXPECT_TRUE(r.relocalized);
   ExpectPosedAt(r, kOnePeriodAway);
+}
+
+// A relocalised frame is matched again gated around the pose the whole map gave (relocalize_rematch):
+// the whole map's ratio test, whose neighbours come from everywhere, keeps fewer of its matches.
+TEST(Tracker, RelocalisedFrameIsMatchedAgainAroundItsPose) {
+  const Scene& s = GetScene();
+  const cv::Mat frame = RenderView(s.panorama, kStill, s.camera);
+  int inliers[2] = {0, 0};
+  for (const bool rematch : {true, false}) {
+    TrackerOptions options;
+    options.relocalize_rematch = rematch;
+    Tracker tracker(s.map, s.camera, options);
+    const TrackerFrameResult r = tracker.Track(frame, 0.0);
+    EXPECT_TRUE(r.relocalized);
+    ExpectPosedAt(r, kStill);
+    inliers[rematch ? 0 : 1] = r.inliers;
+  }
+  EXPECT_GT(inliers[0], inliers[1]) << "rematched " << inliers[0] << ", whole map " << inliers[1];
 }
 
 // Frames late under load (0.8 s apart here) while the view moves ~7 deg/s: the first frame after the gap

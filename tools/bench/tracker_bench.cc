@@ -110,6 +110,14 @@ int Run(int argc, char** argv) {
                  "ptzmr on one thread detects once the view has turned by this fraction of its width since "
                  "the last SIFT frame (0 = never; tracker.h sift_after_travel_fov)")
       ->capture_default_str();
+  app.add_option(
+         "--rematch", t.relocalize_rematch,
+         "ptzmr matches a relocalised frame again, gated around its pose (tracker.h relocalize_rematch)")
+      ->capture_default_str();
+  app.add_option("--klt-loss-scale", t.klt_loss_scale_px,
+                 "Scale (px) of ptzmr's Cauchy loss on followed frames, 0 = a SIFT frame's (tracker.h "
+                 "klt_loss_scale_px)")
+      ->capture_default_str();
   app.add_option("--fix-rays", t.klt_fix_anchor_rays,
                  "ptzmr poses an anchor set on rays fixed when it is made, not on its key-rays (tracker.h "
                  "klt_fix_anchor_rays)")

@@ -41,33 +41,13 @@ std::vector<Variant> MakeVariants(const BenchOptions& b) {
 
 void RunVariant(const Variant& v, bool first_variant, const BenchOptions& b, const KeyRayMap& map,
                 const CameraIntrinsics& cam, const Sequence& s, const std::string& dump_file, Row* row) {
-  TrackerOptions o;
+  // ptzmr's rows run with every option given, the variant's own fields on top; (a) with the defaults
+  // but all 4000 keypoints (its matches, the stronger baseline).
+  TrackerOptions o = v.klt ? b.tracker : TrackerOptions{};
   o.use_klt = v.klt;
   o.detection_thread = v.thread;
-  o.sift_every_frames = b.tracker.sift_every_frames;
-  o.sift_after_travel_fov = b.tracker.sift_after_travel_fov;
-  o.thread_sift_every_frames = b.tracker.thread_sift_every_frames;
-  o.strip_trigger = b.tracker.strip_trigger;
-  if (v.klt) { // the options given apply to every row of ptzmr
-    o.klt_template_drift_px = b.tracker.klt_template_drift_px;
-    o.klt_warp_tolerance = b.tracker.klt_warp_tolerance;
-    o.klt_max_scale_change = b.tracker.klt_max_scale_change;
-    o.min_klt_points = b.tracker.min_klt_points;
-    o.klt_followable_anchors = b.tracker.klt_followable_anchors;
-    o.klt_reanchor_on_zoom = b.tracker.klt_reanchor_on_zoom;
-    o.klt_reanchor_min_points = b.tracker.klt_reanchor_min_points;
-    o.klt_fix_anchor_rays = b.tracker.klt_fix_anchor_rays;
-    o.klt_detection_weight = b.tracker.klt_detection_weight;
-  }
-  o.max_strip_area = b.tracker.max_strip_area;
-  if (v.klt) {
-    o.sift.detection_scale = b.tracker.sift.detection_scale;
-    o.sift.max_features = b.tracker.sift.max_features;
-  } else {
-    o.sift.max_features =
-        SiftOptions{}.max_features; // (a) with all 4000 (its matches, the stronger baseline)
-  }
-  o.detection_lag_frames = b.tracker.detection_lag_frames;
+  if (!v.klt)
+    o.sift.max_features = SiftOptions{}.max_features;
   o.klt_window_px = v.window;
   o.max_klt_points = v.points;
   o.klt_iterations = v.iterations;

@@ -234,7 +234,7 @@ void AddTrackCommand(CLI::App& app) {
                 "so a frame never waits for a full-frame SIFT");
   sub->add_option("--sift-every", opts->sift_every,
                   "Full-frame detection at least every N frames (safety; also when needed); default 25 "
-                  "with the detection thread, 50 with --one-thread (which also detects once the view has "
+                  "with the detection thread, 35 with --one-thread (which also detects once the view has "
                   "turned by 0.4 of its width)")
       ->check(CLI::PositiveNumber);
   sub->add_option("--max-features", opts->max_features, "SIFT features per frame")

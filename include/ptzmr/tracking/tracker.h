@@ -26,12 +26,14 @@
 //     tracker's thread only when nothing else can pose the frame (nothing followed, or the followed
 //     points give no pose: the first frame, after a bad frame or a gap, when lost), or without the
 //     detection thread; their inliers become the anchor set too;
-//  4. solve: two-point RANSAC and LM refinement (estimators layer, EstimatePtzPose);
+//  4. solve: two-point RANSAC and LM refinement (estimators layer, EstimatePtzPose); a followed
+//     frame's LM with a tight robust loss (klt_loss_scale_px);
 //  5. status (CONVENTIONS §4): `tracked` when the solve has at least min_inliers inliers; otherwise
 //     `predicted` (the prediction) for up to lost_after_frames frames, then `lost`. While lost, with
 //     no pose yet, or after a gap in time (klt_max_gap_s), SIFT frames match against the whole map
 //     (vocabulary_index.h: a coarse vocabulary on the map's 8-bit descriptors, ≈ 7 bytes per
-//     key-ray) with no prior: relocalisation.
+//     key-ray) with no prior: relocalisation; the frame is then matched again gated around the pose
+//     found (relocalize_rematch).
 // Determinism: with `deterministic` (the default) a detection submitted at frame k is used exactly at
 // frame k + detection_lag_frames (the tracker waits for it if needed), so a file gives the same poses
 // on every run whatever the load; without it, at the first frame it is ready (live streams).
@@ -138,6 +140,22 @@ struct TrackerOptions {
   // were on live frames stamped by arrival, which the wrong locks found since came from:
   // src/io/stream_time.h; not measured again.)
   bool klt_followable_anchors = false;
+  // Followed frames are refined with a Cauchy loss of this scale (px) instead of estimate.refine's
+  // (Huber, 2 px, for a SIFT frame's matches against key-rays): on fixed rays an anchor's residual is
+  // the aligner's error alone (0.02-0.07 px), and the few anchors it leaves 1-2 px off on another
+  // compression of the same view (along an edge, on a smooth blob) moved the whole pose while inside
+  // RANSAC's 2 px (ptzmr_tracker_bench, seed 25's still start: tilt -2.0 millidegrees on the SIFT
+  // frame, -3.4 on the frames after it, -2.3 with this loss). On its 2 x 18 sequences, p95 pan / tilt
+  // pooled: detection thread 0.00161 / 0.00256 -> 0.00135 / 0.00253 deg, one thread (detecting every
+  // 50 frames) 0.00189 / 0.00288 -> 0.00174 / 0.00270; focal median 0.0051-0.0070 -> 0.0047-0.0062 %;
+  // 0.25 px did as well. 0: estimate.refine's loss.
+  double klt_loss_scale_px = 0.5;
+  // A relocalised frame (matched against the whole map, whose ratio test keeps fewer matches: its
+  // nearest neighbours come from everywhere) is matched again gated around the pose found, as a tracked
+  // SIFT frame is, and kept when that gives more inliers. A sequence's first detection is held until
+  // the next (one thread: until the view turns or sift_every_frames): on ptzmr_tracker_bench seed 18's
+  // still start was held at -3.3 millidegrees of tilt, -2.2 once matched again (per-frame SIFT: -0.7).
+  bool relocalize_rematch = true;
   // KLT follows only between frames this close in time: across a longer gap (a stream that stopped
   // and came back, a paused file, frames late under load) the view may have jumped, and LK on a
   // repetitive scene can lock onto a consistent but wrong shift. The next frame is then a SIFT frame
@@ -149,11 +167,14 @@ struct TrackerOptions {
   // nothing and each one, fused into the anchors' rays (klt_detection_weight), averages their error
   // down: on ptzmr_tracker_bench's 2 x 18 sequences 25 instead of 50 takes the detection thread's pan
   // p95 from 0.93-1.03x per-frame SIFT's to 0.80-0.86x, tilt p95 from 1.03-1.09x to 1.00-1.01x; on one
-  // thread it would cost a third of the frame rate);
+  // thread 35 instead of 50, with the followed frames' loss and the relocalisations matched again,
+  // takes pooled p95 pan / tilt from 0.00157 / 0.00271 deg to 0.00151 / 0.00242, per-frame SIFT's
+  // 0.00195 / 0.00255, for 128 SIFT frames in 3600 instead of 100; 25 gave 0.00137 / 0.00243 at about
+  // 100 frames/s of one core);
   // SIFT on a side's strip only once that side's margin without followed points has grown by
   // strip_trigger of the frame's size (new content entering while panning or zooming out), the whole
   // frame instead when the strips would cover more than max_strip_area of it.
-  int sift_every_frames = 50;
+  int sift_every_frames = 35;
   // On one thread also once the view has turned by this fraction of its width since the last SIFT frame
   // (0: never). A followed pose walks with the pan after a detection, not with time (seed 7: -0.9 to
   // -3.6 millidegrees over a 22 deg pan; about -e x pan for the detection's focal error e, as rays
