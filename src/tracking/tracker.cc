@@ -26,6 +26,16 @@ struct StampedPose {
   double t_s = 0.0;
 };
 
+// A followed frame's estimate: estimate's, with the tighter loss when one is set (klt_loss_scale_px).
+PtzPoseEstimateOptions FollowedEstimate(const TrackerOptions& options) {
+  PtzPoseEstimateOptions estimate = options.estimate;
+  if (options.klt_loss_scale_px > 0) {
+    estimate.refine.loss = RobustLoss::kCauchy;
+    estimate.refine.loss_scale_px = options.klt_loss_scale_px;
+  }
+  return estimate;
+}
+
 // The angle between two poses' optical axes (rad).
 double AxisAngle(const PtzPose& a, const PtzPose& b) {
   return AngleBetween(MountFromCam(a.pan_rad, a.tilt_rad).col(2), MountFromCam(b.pan_rad, b.tilt_rad).col(2));
@@ -45,6 +55,7 @@ struct Tracker::Impl {
   const KeyRayMap& map;
   CameraIntrinsics map_camera;
   TrackerOptions options;
+  PtzPoseEstimateOptions followed_estimate; // FollowedEstimate(options)
   std::optional<MotionModel> motion;
   SiftDetector detector;
 
@@ -93,7 +104,8 @@ struct Tracker::Impl {
 
   Impl(const KeyRayMap& m, const CameraIntrinsics& cam, const TrackerOptions& o,
        std::optional<MotionModel> mm)
-      : map(m), map_camera(cam), options(o), motion(std::move(mm)), detector(o.sift), follower(m, o) {
+      : map(m), map_camera(cam), options(o), followed_estimate(FollowedEstimate(o)), motion(std::move(mm)),
+        detector(o.sift), follower(m, o) {
     if (options.use_klt && options.detection_thread)
       worker = std::make_unique<tracking_internal::DetectionWorker>(map, options);
   }
@@ -170,13 +182,9 @@ struct Tracker::Impl {
     if (static_cast<int>(current.size()) < options.min_inliers)
       return out;
     const double focal_guess = prediction ? prediction->focal_px : 0.0;
-    PtzPoseEstimateOptions estimate = options.estimate;
-    if (followed && options.klt_loss_scale_px > 0) {
-      estimate.refine.loss = RobustLoss::kCauchy;
-      estimate.refine.loss_scale_px = options.klt_loss_scale_px;
-    }
     const PtzPoseEstimateReport r =
-        EstimatePtzPose(current.pixels, current.rays, intrinsics, estimate, focal_guess);
+        EstimatePtzPose(current.pixels, current.rays, intrinsics,
+                        followed ? followed_estimate : options.estimate, focal_guess);
     if (!r.success || !std::isfinite(r.pose.focal_px) || r.pose.focal_px <= 0)
       return out;
     out.inliers = r.ransac.num_inliers;
@@ -454,13 +462,13 @@ struct Tracker::Impl {
       const Solve s = SolvePose(std::nullopt);
       if (s.ok && options.relocalize_rematch) {
         // Matched again, gated around the pose found (relocalize_rematch).
-        const Correspondences global = current;
+        Correspondences global = std::move(current);
         tracking_internal::MatchVisible(map, features, s.pose, intrinsics, options.visible_margin_px,
                                         options.gated, &visible, &predicted_px, &current);
         const Solve gated = SolvePose(s.pose);
         if (gated.ok && gated.inliers > s.inliers)
           return SucceedSift(gated, gray, t_s, true, std::nullopt);
-        current = global;
+        current = std::move(global);
       }
       if (s.ok)
         return SucceedSift(s, gray, t_s, true, std::nullopt);

@@ -180,9 +180,9 @@ struct TrackerOptions {
   // -3.6 millidegrees over a 22 deg pan; about -e x pan for the detection's focal error e, as rays
   // fixed at a focal length off by e predict, though refining that focal length did not help:
   // README); the detection thread's strip detections hold it. At 0.4 on ptzmr_tracker_bench's 2 x 18
-  // sequences, one thread: pan p95 0.00284 -> 0.00193 deg (set A, where 0.4 and 0.25 were tried) and
-  // 0.00201 -> 0.00171 (set B, held out), tilt p95 0.00300 -> 0.00302 and 0.00290 -> 0.00279; 47 -> 53
-  // and 47 -> 47 SIFT frames.
+  // sequences, one thread (sift_every_frames then 50): pan p95 0.00284 -> 0.00193 deg (set A, where 0.4
+  // and 0.25 were tried) and 0.00201 -> 0.00171 (set B, held out), tilt p95 0.00300 -> 0.00302 and
+  // 0.00290 -> 0.00279; 47 -> 53 and 47 -> 47 SIFT frames.
   double sift_after_travel_fov = 0.4;
   int thread_sift_every_frames = 25;
   int min_klt_points = 40;
